@@ -1,0 +1,14 @@
+//! # ilc_core
+//!
+//! The pure-Rust numerical core of ilcrot: Denavit-Hartenberg kinematics of the IRISS
+//! remote-centre-of-motion robot and its Jacobians, the kinematic ILC update over a grid of roll
+//! angles and insertion depths, and the dynamic ILC (FIR identification from a step response,
+//! phase-only inversion, zero-phase Q filter).
+//!
+//! Units: millimetres and radians throughout. Signals keep time on the last axis.
+//! This crate knows nothing of Python; `crates/ilcrot_py` binds it.
+#![warn(missing_docs)]
+
+pub mod error;
+
+pub use error::IlcError;

@@ -1,0 +1,8 @@
+//! Bindings of the kinematic_ilc area.
+
+use pyo3::prelude::*;
+
+/// Adds this area's functions and classes to the `_core` module.
+pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+    Ok(())
+}

@@ -1,0 +1,24 @@
+//! PyO3 bindings of `ilc_core` and `oct_geom`, built by maturin into `ilcrot._core`.
+//!
+//! Bindings only: each Python entry point checks its arguments, converts arrays, releases the GIL
+//! around heavy work and maps core errors onto Python exceptions. No numerics live here.
+//! Each area registers its functions from its own module.
+
+use pyo3::prelude::*;
+
+mod errors;
+mod filters;
+mod kinematic_ilc;
+mod kinematics;
+mod oct;
+
+/// The native core of ilcrot.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    kinematics::register(m)?;
+    filters::register(m)?;
+    kinematic_ilc::register(m)?;
+    oct::register(m)?;
+    Ok(())
+}

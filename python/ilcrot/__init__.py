@@ -1,0 +1,16 @@
+"""ilcrot: iterative learning control for precise rotational needle insertion.
+
+A robot rolls a needle about its own axis while the tip stays within a few micrometres of
+where it should be. ilcrot implements the two-loop method of Foroutani et al. ("Improving
+Needle Penetration via Precise Rotational Insertion Using Iterative Learning Control"):
+a kinematic ILC that corrects the IRISS robot's first three joints from OCT tip
+measurements, and a dynamic ILC that makes every joint track the resulting fast trajectory.
+
+Units: millimetres and radians on the robot side, micrometres (``*_um``) on the OCT side.
+"""
+
+from __future__ import annotations
+
+from ilcrot._core import __version__
+
+__all__ = ["__version__"]

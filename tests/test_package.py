@@ -1,0 +1,17 @@
+"""The package imports, exposes its version and its command line."""
+
+import subprocess
+import sys
+
+import ilcrot
+
+
+def test_version_is_the_crate_version() -> None:
+    assert ilcrot.__version__.count(".") == 2
+
+
+def test_command_line_prints_its_version() -> None:
+    out = subprocess.run(
+        [sys.executable, "-m", "ilcrot", "--version"], capture_output=True, text=True, check=True
+    )
+    assert out.stdout.strip() == f"ilcrot {ilcrot.__version__}"
