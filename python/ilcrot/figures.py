@@ -298,7 +298,7 @@ def dynamic_joints(
         ax_l.grid(True, alpha=0.3)
         for k, o in enumerate(outs):
             colour = cmap(k / max(last, 1))
-            ax_r.plot(t, o[j] - r[j], color=colour, lw=0.9, label=f"iteration {k}" if j == 0 else None)
+            ax_r.plot(t, o[j] - r[j], color=colour, lw=0.9, label=f"iteration {k}" if j == nj - 1 else None)
         err0 = float(np.max(np.abs(outs[0][j] - r[j])))
         errk = float(np.max(np.abs(outs[last][j] - r[j])))
         ax_r.set_title(f"{names[j]} error: max {err0:.3g} → {errk:.3g} {units[j]}", fontsize=9)
