@@ -12,3 +12,11 @@
 pub mod error;
 
 pub use error::IlcError;
+
+pub mod broyden;
+pub mod dls;
+pub mod grid;
+pub mod interp;
+pub mod kinematic_ilc;
+
+pub use kinematic_ilc::{JacobianMethod, TipModel};

@@ -1,0 +1,332 @@
+//! Behaviour of the kinematic ILC update, the DLS inverse, the learned Jacobian and the
+//! convergence condition.
+
+use ilc_core::broyden::{contraction, fit_jacobian_correction, SecantCorrected, SecantPair};
+use ilc_core::dls::{dls_inverse, DlsOptions};
+use ilc_core::error::Result;
+use ilc_core::kinematic_ilc::{central_jacobian3, update_grid, update_point, UpdateOptions};
+use ilc_core::{IlcError, JacobianMethod, TipModel};
+use nalgebra::{Matrix3, Vector3, Vector4};
+use proptest::prelude::*;
+
+/// FK(q) = A·q₁..₃ + b: a plant on which one exact step must be exact.
+struct Linear {
+    a: Matrix3<f64>,
+    b: Vector3<f64>,
+}
+impl TipModel for Linear {
+    fn tip(&self, q: &Vector4<f64>) -> Result<Vector3<f64>> {
+        Ok(self.a * q.xyz() + self.b)
+    }
+    fn analytic_jacobian3(&self, _q: &Vector4<f64>) -> Result<Matrix3<f64>> {
+        Ok(self.a)
+    }
+}
+
+/// A remote-centre-of-motion arm: yaw q1, pitch q2, insertion q3 along the tool, and a tool
+/// tip offset `e` (mm) that rolls with q4 (the paper's orbiting tip).
+struct Rcm {
+    e: f64,
+}
+impl TipModel for Rcm {
+    fn tip(&self, q: &Vector4<f64>) -> Result<Vector3<f64>> {
+        let (s1, c1) = q[0].sin_cos();
+        let (s2, c2) = q[1].sin_cos();
+        let (s4, c4) = q[3].sin_cos();
+        // tool frame: z along the needle, x/y across it
+        let z = Vector3::new(c1 * s2, s1 * s2, -c2);
+        let x = Vector3::new(c1 * c2, s1 * c2, s2);
+        let y = z.cross(&x);
+        Ok(z * q[2] + (x * c4 + y * s4) * self.e)
+    }
+    fn analytic_jacobian3(&self, q: &Vector4<f64>) -> Result<Matrix3<f64>> {
+        central_jacobian3(self, q, Some(1e-7))
+    }
+}
+
+fn linear_model() -> Linear {
+    Linear {
+        a: Matrix3::new(12.0, 0.5, 0.1, -0.3, 11.0, 0.2, 0.4, -0.6, 1.0),
+        b: Vector3::new(1.0, -2.0, 0.5),
+    }
+}
+
+#[test]
+fn one_update_with_exact_jacobian_and_unit_gain_removes_a_linear_error() {
+    let plant = linear_model();
+    let q = Vector4::new(0.05, -0.1, 8.0, 1.2);
+    let r_star = plant.tip(&q).unwrap() + Vector3::new(0.4, -0.25, 0.3);
+    let e = r_star - plant.tip(&q).unwrap();
+    for (method, inner) in [
+        (JacobianMethod::Analytic, 1),
+        (JacobianMethod::Central, 1),
+        (JacobianMethod::Central, 50),
+    ] {
+        let opts = UpdateOptions {
+            method,
+            max_inner_iterations: inner,
+            ..UpdateOptions::default()
+        };
+        let up = update_point(&plant, &q, &e, &opts).unwrap();
+        let after = r_star - plant.tip(&up.q).unwrap();
+        assert!(after.norm() < 1e-9, "{method:?}: residual {}", after.norm());
+        assert_eq!(up.q[3], q[3], "roll must not be touched");
+    }
+}
+
+#[test]
+fn inner_loop_solves_the_nominal_model_exactly_where_one_linear_step_does_not() {
+    let model = Rcm { e: 0.4 };
+    let q = Vector4::new(0.2, 0.3, 10.0, 0.7);
+    let e = Vector3::new(0.8, -0.5, 0.3);
+    let target = model.tip(&q).unwrap() + e;
+    let full = update_point(&model, &q, &e, &UpdateOptions::default()).unwrap();
+    assert!(full.converged && full.inner_iterations > 1);
+    assert!((model.tip(&full.q).unwrap() - target).norm() < 1e-9);
+    let one = UpdateOptions {
+        max_inner_iterations: 1,
+        ..UpdateOptions::default()
+    };
+    let lin = update_point(&model, &q, &e, &one).unwrap();
+    let lin_res = (model.tip(&lin.q).unwrap() - target).norm();
+    assert!(lin_res > 1e-6 && lin_res < 0.5 * e.norm(), "{lin_res}");
+    // the first step is the paper's δq = α J⁻¹ e
+    assert!((lin.dq - lin.gain * e).norm() < 1e-12);
+}
+
+#[test]
+fn learning_gain_scales_the_commanded_correction() {
+    let plant = linear_model();
+    let q = Vector4::new(0.0, 0.1, 5.0, 0.0);
+    let e = Vector3::new(0.1, 0.2, -0.1);
+    let opts = UpdateOptions {
+        learning_gain: 0.5,
+        ..UpdateOptions::default()
+    };
+    let up = update_point(&plant, &q, &e, &opts).unwrap();
+    let moved = plant.tip(&up.q).unwrap() - plant.tip(&q).unwrap();
+    assert!((moved - e * 0.5).norm() < 1e-9);
+}
+
+#[test]
+fn analytic_jacobian_is_refused_by_a_model_without_one() {
+    struct NoJac;
+    impl TipModel for NoJac {
+        fn tip(&self, q: &Vector4<f64>) -> Result<Vector3<f64>> {
+            Ok(q.xyz())
+        }
+    }
+    let err = NoJac
+        .jacobian3(&Vector4::zeros(), JacobianMethod::Analytic)
+        .unwrap_err();
+    assert!(matches!(err, IlcError::Unsupported { .. }));
+    assert!(err.to_string().contains("central"));
+}
+
+#[test]
+fn bad_options_and_inputs_name_the_argument() {
+    let m = linear_model();
+    let q = Vector4::new(0.0, 0.0, 1.0, 0.0);
+    let e = Vector3::new(0.1, 0.0, 0.0);
+    let cases: [(UpdateOptions, &str); 4] = [
+        (
+            UpdateOptions {
+                learning_gain: 0.0,
+                ..Default::default()
+            },
+            "learning_gain",
+        ),
+        (
+            UpdateOptions {
+                learning_gain: f64::NAN,
+                ..Default::default()
+            },
+            "learning_gain",
+        ),
+        (
+            UpdateOptions {
+                tolerance_mm: -1.0,
+                ..Default::default()
+            },
+            "tolerance_mm",
+        ),
+        (
+            UpdateOptions {
+                max_inner_iterations: 0,
+                ..Default::default()
+            },
+            "max_inner_iterations",
+        ),
+    ];
+    for (opts, name) in cases {
+        let msg = update_point(&m, &q, &e, &opts).unwrap_err().to_string();
+        assert!(msg.starts_with(name), "{msg}");
+    }
+    let msg = update_point(
+        &m,
+        &q,
+        &Vector3::new(f64::NAN, 0.0, 0.0),
+        &Default::default(),
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(msg.starts_with("error_mm"), "{msg}");
+    let msg = update_grid(&m, &[q, q], &[e], &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with("error_mm"), "{msg}");
+    let msg = central_jacobian3(&m, &q, Some(0.0))
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with("step"), "{msg}");
+}
+
+#[test]
+fn dls_damps_a_singular_jacobian_and_reports_its_condition() {
+    // The tip at the remote centre: yaw and pitch do not move it.
+    let model = Rcm { e: 0.0 };
+    let q = Vector4::new(0.1, 0.2, 0.0, 0.0);
+    let j = model.jacobian3(&q, JacobianMethod::Central).unwrap();
+    let inv = dls_inverse(&j, &DlsOptions::default()).unwrap();
+    assert!(inv.condition > 1e6, "condition {}", inv.condition);
+    assert!(inv.damping > 0.0);
+    assert!(inv.inverse.iter().all(|v| v.is_finite()));
+    let up = update_point(
+        &model,
+        &q,
+        &Vector3::new(0.1, 0.0, 0.0),
+        &Default::default(),
+    )
+    .unwrap();
+    assert!(up.dq.norm() < 1e3, "bounded correction {}", up.dq.norm());
+    assert!(up.condition > 1e6);
+    let exact = DlsOptions {
+        max_damping: 0.0,
+        ..DlsOptions::default()
+    };
+    let singular = Matrix3::new(1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0);
+    assert!(matches!(
+        dls_inverse(&singular, &exact),
+        Err(IlcError::Numerical { .. })
+    ));
+}
+
+#[test]
+fn learned_correction_recovers_a_jacobian_error_and_then_one_update_is_exact() {
+    let nominal = linear_model();
+    let delta_true = Matrix3::new(3.6, -1.0, 0.05, 0.8, -3.3, 0.02, 0.5, 0.7, 0.3);
+    let plant = Linear {
+        a: nominal.a + delta_true,
+        b: nominal.b,
+    };
+    let scale = Vector3::new(12.0, 11.0, 1.0);
+    let dqs = [
+        Vector3::new(0.01, 0.0, 0.0),
+        Vector3::new(0.0, 0.02, 0.1),
+        Vector3::new(-0.01, 0.01, 0.3),
+        Vector3::new(0.005, -0.02, -0.2),
+    ];
+    let pairs: Vec<SecantPair> = dqs
+        .iter()
+        .map(|dq| SecantPair {
+            dq: *dq,
+            residual_mm: (plant.a - nominal.a) * dq,
+        })
+        .collect();
+    let delta = fit_jacobian_correction(&pairs, &[1.0; 4], &scale, 1e-12).unwrap();
+    assert!((delta - delta_true).norm() < 1e-6, "{delta}");
+    let q = Vector4::new(0.02, 0.03, 4.0, 0.3);
+    let e = Vector3::new(0.3, -0.2, 0.1);
+    let corrected = SecantCorrected {
+        base: &nominal,
+        anchor: q,
+        delta,
+    };
+    let up = update_point(&corrected, &q, &e, &Default::default()).unwrap();
+    let moved = plant.tip(&up.q).unwrap() - plant.tip(&q).unwrap();
+    assert!((moved - e).norm() < 1e-6);
+    // convergence condition: nominal gain on the true plant vs the learned gain
+    let rho_nominal = {
+        let g = dls_inverse(&nominal.a, &Default::default())
+            .unwrap()
+            .inverse;
+        contraction(&plant.a, &g).unwrap()
+    };
+    assert!(rho_nominal > 0.2);
+    assert!(contraction(&plant.a, &up.gain).unwrap() < 1e-6);
+}
+
+#[test]
+fn unexcited_directions_keep_the_nominal_jacobian() {
+    let pairs = [SecantPair {
+        dq: Vector3::new(0.01, 0.0, 0.0),
+        residual_mm: Vector3::new(0.02, 0.0, 0.0),
+    }];
+    let d = fit_jacobian_correction(&pairs, &[1.0], &Vector3::new(10.0, 10.0, 1.0), 1e-9).unwrap();
+    assert!((d[(0, 0)] - 2.0).abs() < 1e-6);
+    assert!(d.column(1).norm() < 1e-12 && d.column(2).norm() < 1e-12);
+    let bad = fit_jacobian_correction(&pairs, &[1.0, 2.0], &Vector3::repeat(1.0), 1e-9);
+    assert!(bad.unwrap_err().to_string().starts_with("weights"));
+    let bad = fit_jacobian_correction(&pairs, &[1.0], &Vector3::repeat(1.0), 0.0);
+    assert!(bad
+        .unwrap_err()
+        .to_string()
+        .starts_with("regularization_mm2"));
+}
+
+#[test]
+fn a_gain_beyond_two_breaks_the_convergence_condition_even_on_an_exact_model() {
+    let m = linear_model();
+    for (alpha, ok) in [
+        (0.5, true),
+        (1.0, true),
+        (1.9, true),
+        (2.0, false),
+        (2.5, false),
+    ] {
+        let up = update_point(
+            &m,
+            &Vector4::zeros(),
+            &Vector3::new(0.1, 0.1, 0.1),
+            &UpdateOptions {
+                learning_gain: alpha,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        let rho = contraction(&m.a, &up.gain).unwrap();
+        assert!((rho - (1.0f64 - alpha).abs()).abs() < 1e-9);
+        assert_eq!(rho < 1.0, ok, "alpha {alpha}: rho {rho}");
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, rng_seed: proptest::test_runner::RngSeed::Fixed(4), ..ProptestConfig::default() })]
+
+    #[test]
+    fn inner_loop_reaches_the_commanded_nominal_tip(
+        q1 in -0.5f64..0.5, q2 in 0.1f64..0.8, q3 in 3.0f64..20.0, q4 in -3.0f64..3.0,
+        ex in -1.0f64..1.0, ey in -1.0f64..1.0, ez in -1.0f64..1.0, alpha in 0.2f64..1.0,
+    ) {
+        let model = Rcm { e: 0.3 };
+        let q = Vector4::new(q1, q2, q3, q4);
+        let e = Vector3::new(ex, ey, ez);
+        let opts = UpdateOptions { learning_gain: alpha, ..Default::default() };
+        let up = update_point(&model, &q, &e, &opts).unwrap();
+        let target = model.tip(&q).unwrap() + e * alpha;
+        prop_assert!(up.converged);
+        prop_assert!((model.tip(&up.q).unwrap() - target).norm() < 1e-8);
+        prop_assert!(up.condition.is_finite() && up.condition >= 1.0);
+    }
+
+    #[test]
+    fn dls_is_the_exact_inverse_when_well_conditioned(
+        v in proptest::collection::vec(-5.0f64..5.0, 9),
+    ) {
+        let j = Matrix3::from_row_slice(&v) + Matrix3::identity() * 12.0;
+        let inv = dls_inverse(&j, &DlsOptions::default()).unwrap();
+        prop_assume!(inv.condition < 1e3);
+        prop_assert_eq!(inv.damping, 0.0);
+        prop_assert!((inv.inverse * j - Matrix3::identity()).norm() < 1e-10);
+    }
+}
