@@ -12,5 +12,13 @@ Units: millimetres and radians on the robot side, micrometres (``*_um``) on the 
 from __future__ import annotations
 
 from ilcrot._core import __version__
+from ilcrot.robot import IRISS_HOME, IRISS_TIP_DISTANCE_MM, IrissErrors, Robot
 
-__all__ = ["__version__"]
+__all__ = [
+    "__version__",
+    # kinematics (issue 2)
+    "IRISS_HOME",
+    "IRISS_TIP_DISTANCE_MM",
+    "IrissErrors",
+    "Robot",
+]

@@ -12,3 +12,16 @@
 pub mod error;
 
 pub use error::IlcError;
+
+// --- kinematics (issue 2): serial chains, DH, Jacobians, the IRISS model -------------------
+pub mod batch;
+pub mod chain;
+pub mod dh;
+pub mod iriss;
+pub mod jacobian;
+pub mod roll;
+
+pub use chain::{rigid_from_row_major, Chain, JointKind, Link};
+pub use dh::{DhConvention, DhLink};
+pub use iriss::{IrissErrors, IRISS_HOME, IRISS_TIP_DISTANCE_MM};
+pub use jacobian::{JacobianMethod, Step};
