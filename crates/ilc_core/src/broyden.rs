@@ -18,7 +18,8 @@ use nalgebra::{Matrix3, Vector3, Vector4};
 
 use crate::dls::spectral_norm;
 use crate::error::{IlcError, Result};
-use crate::kinematic_ilc::{JacobianMethod, TipModel};
+use crate::jacobian::JacobianMethod;
+use crate::kinematic_ilc::TipModel;
 
 /// The nominal model plus a linear Jacobian correction around `anchor`:
 /// FK(q) = FK_nom(q) + Δ·(q − anchor)₁..₃, so J(q) = J_nom(q) + Δ.
@@ -50,7 +51,7 @@ impl<M: TipModel + ?Sized> TipModel for SecantCorrected<'_, M> {
     fn analytic_jacobian3(&self, q: &Vector4<f64>) -> Result<Matrix3<f64>> {
         Ok(self.base.analytic_jacobian3(q)? + self.delta)
     }
-    fn jacobian3(&self, q: &Vector4<f64>, method: JacobianMethod) -> Result<Matrix3<f64>> {
+    fn jacobian3(&self, q: &Vector4<f64>, method: &JacobianMethod) -> Result<Matrix3<f64>> {
         Ok(self.base.jacobian3(q, method)? + self.delta)
     }
 }

@@ -21,22 +21,10 @@
 use nalgebra::{Matrix3, Vector3, Vector4};
 use rayon::prelude::*;
 
+use crate::chain::Chain;
 use crate::dls::{dls_inverse, DlsOptions};
 use crate::error::{IlcError, Result};
-
-/// How the 3×3 Jacobian over q1..q3 is obtained from a [`TipModel`].
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
-pub enum JacobianMethod {
-    /// The model's analytic Jacobian ([`TipModel::analytic_jacobian3`]).
-    Analytic,
-    /// Central differences (paper, Eq. "∂FK/∂qᵢ ≈ (FK(q+Δqᵢ) − FK(q−Δqᵢ)) / 2Δqᵢ").
-    /// `step`: Δqᵢ in the joint's unit (rad or mm); `None` picks ε^(1/3)·max(1, |qᵢ|) ≈ 6e-6,
-    /// which balances truncation (∝ Δq²) against rounding (∝ ε/Δq).
-    #[default]
-    Central,
-    /// Central differences with a fixed step Δq (rad for q1, q2; mm for q3).
-    CentralStep(f64),
-}
+use crate::jacobian::{JacobianMethod, Step, CBRT_EPS};
 
 /// A forward model of the needle tip: the nominal kinematics the learning gain comes from.
 ///
@@ -55,12 +43,34 @@ pub trait TipModel {
     }
 
     /// The Jacobian over q1..q3 by the chosen method.
-    fn jacobian3(&self, q: &Vector4<f64>, method: JacobianMethod) -> Result<Matrix3<f64>> {
+    /// `Central` is the paper's central difference (`Step::Auto`: ∛ε·max(1, |qᵢ|) ≈ 6e-6 in
+    /// the joint's unit, balancing truncation against rounding; see [`crate::jacobian`]).
+    fn jacobian3(&self, q: &Vector4<f64>, method: &JacobianMethod) -> Result<Matrix3<f64>> {
         match method {
             JacobianMethod::Analytic => self.analytic_jacobian3(q),
-            JacobianMethod::Central => central_jacobian3(self, q, None),
-            JacobianMethod::CentralStep(h) => central_jacobian3(self, q, Some(h)),
+            JacobianMethod::Central(step) => central_jacobian3(self, q, step),
         }
+    }
+}
+
+/// The IRISS chain of the kinematics area (4 joints: q1, q2, q3, q4) is a tip model.
+impl TipModel for Chain {
+    fn tip(&self, q: &Vector4<f64>) -> Result<Vector3<f64>> {
+        Chain::tip(self, q.as_slice())
+    }
+    fn analytic_jacobian3(&self, q: &Vector4<f64>) -> Result<Matrix3<f64>> {
+        self.jacobian3(q, &JacobianMethod::Analytic)
+    }
+    fn jacobian3(&self, q: &Vector4<f64>, method: &JacobianMethod) -> Result<Matrix3<f64>> {
+        let j = self.jacobian(q.as_slice(), method)?;
+        if j.ncols() < 3 {
+            return Err(IlcError::Shape {
+                name: "robot",
+                expected: "a chain of 4 joints (q1 yaw, q2 pitch, q3 insertion, q4 roll)".into(),
+                got: format!("{} joints", j.ncols()),
+            });
+        }
+        Ok(j.fixed_columns::<3>(0).into_owned())
     }
 }
 
@@ -71,32 +81,42 @@ impl<T: TipModel + ?Sized> TipModel for &T {
     fn analytic_jacobian3(&self, q: &Vector4<f64>) -> Result<Matrix3<f64>> {
         (**self).analytic_jacobian3(q)
     }
+    fn jacobian3(&self, q: &Vector4<f64>, method: &JacobianMethod) -> Result<Matrix3<f64>> {
+        (**self).jacobian3(q, method)
+    }
 }
 
-/// The paper's central-difference Jacobian over q1..q3 (see [`JacobianMethod::Central`]).
+/// The paper's central-difference Jacobian over q1..q3 of any [`TipModel`]:
+/// ∂FK/∂qᵢ ≈ (FK(q+Δqᵢ) − FK(q−Δqᵢ)) / 2Δqᵢ, divided by the difference actually represented.
 ///
 /// # Errors
-/// [`IlcError::Value`] for a step that is not finite and positive; the model's own errors.
+/// [`IlcError::Value`] for a step that is not finite and positive, [`IlcError::Shape`] for a
+/// per-joint step with fewer than 3 values; the model's own errors.
 pub fn central_jacobian3<M: TipModel + ?Sized>(
     model: &M,
     q: &Vector4<f64>,
-    step: Option<f64>,
+    step: &Step,
 ) -> Result<Matrix3<f64>> {
-    if let Some(h) = step {
+    let mut j = Matrix3::zeros();
+    for i in 0..3 {
+        let h = match step {
+            Step::Auto => CBRT_EPS * q[i].abs().max(1.0),
+            Step::Uniform(h) => *h,
+            Step::PerJoint(v) => *v.get(i).ok_or_else(|| IlcError::Shape {
+                name: "step",
+                expected: "at least 3 per-joint steps (q1, q2, q3)".into(),
+                got: format!("{} steps", v.len()),
+            })?,
+        };
         if !(h.is_finite() && h > 0.0) {
             return Err(IlcError::Value {
                 name: "step",
                 reason: format!("expected a finite step > 0, got {h}"),
             });
         }
-    }
-    let mut j = Matrix3::zeros();
-    for i in 0..3 {
-        let h = step.unwrap_or_else(|| f64::EPSILON.cbrt() * q[i].abs().max(1.0));
         let (mut qp, mut qm) = (*q, *q);
         qp[i] += h;
         qm[i] -= h;
-        // The actual difference of the rounded arguments, not h, is the denominator.
         let col = (model.tip(&qp)? - model.tip(&qm)?) / (qp[i] - qm[i]);
         j.set_column(i, &col);
     }
@@ -104,12 +124,12 @@ pub fn central_jacobian3<M: TipModel + ?Sized>(
 }
 
 /// Settings of one kinematic ILC update.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct UpdateOptions {
     /// α, the paper's scaling of the learning gain; (0, 1] is the paper's range, values in
     /// (1, 2) can still converge, ≥ 2 cannot even on an exact model (|1 − α| ≥ 1).
     pub learning_gain: f64,
-    /// How J_nom is obtained.
+    /// How J_nom is obtained (the paper: central differences).
     pub method: JacobianMethod,
     /// Damped least-squares inverse near singular poses.
     pub dls: DlsOptions,
@@ -123,7 +143,7 @@ impl Default for UpdateOptions {
     fn default() -> Self {
         Self {
             learning_gain: 1.0,
-            method: JacobianMethod::Central,
+            method: JacobianMethod::Central(Step::Auto),
             dls: DlsOptions::default(),
             tolerance_mm: 1e-9,
             max_inner_iterations: 50,
@@ -230,7 +250,7 @@ pub fn update_point<M: TipModel + ?Sized>(
     let r0 = model.tip(q)?;
     let target = r0 + error_mm * alpha;
 
-    let j0 = model.jacobian3(q, options.method)?;
+    let j0 = model.jacobian3(q, &options.method)?;
     let inv0 = dls_inverse(&j0, &options.dls)?;
     let gain = inv0.inverse * alpha;
 
@@ -243,7 +263,7 @@ pub fn update_point<M: TipModel + ?Sized>(
         let inv = if iterations == 0 {
             inv0
         } else {
-            dls_inverse(&model.jacobian3(&qk, options.method)?, &options.dls)?
+            dls_inverse(&model.jacobian3(&qk, &options.method)?, &options.dls)?
         };
         damping = damping.max(inv.damping);
         let step = inv.inverse * res;

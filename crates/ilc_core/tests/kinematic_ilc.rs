@@ -5,7 +5,7 @@ use ilc_core::broyden::{contraction, fit_jacobian_correction, SecantCorrected, S
 use ilc_core::dls::{dls_inverse, DlsOptions};
 use ilc_core::error::Result;
 use ilc_core::kinematic_ilc::{central_jacobian3, update_grid, update_point, UpdateOptions};
-use ilc_core::{IlcError, JacobianMethod, TipModel};
+use ilc_core::{Chain, IlcError, IrissErrors, JacobianMethod, Step, TipModel, IRISS_HOME};
 use nalgebra::{Matrix3, Vector3, Vector4};
 use proptest::prelude::*;
 
@@ -40,7 +40,7 @@ impl TipModel for Rcm {
         Ok(z * q[2] + (x * c4 + y * s4) * self.e)
     }
     fn analytic_jacobian3(&self, q: &Vector4<f64>) -> Result<Matrix3<f64>> {
-        central_jacobian3(self, q, Some(1e-7))
+        central_jacobian3(self, q, &Step::Uniform(1e-7))
     }
 }
 
@@ -59,11 +59,11 @@ fn one_update_with_exact_jacobian_and_unit_gain_removes_a_linear_error() {
     let e = r_star - plant.tip(&q).unwrap();
     for (method, inner) in [
         (JacobianMethod::Analytic, 1),
-        (JacobianMethod::Central, 1),
-        (JacobianMethod::Central, 50),
+        (JacobianMethod::Central(Step::Auto), 1),
+        (JacobianMethod::Central(Step::Auto), 50),
     ] {
         let opts = UpdateOptions {
-            method,
+            method: method.clone(),
             max_inner_iterations: inner,
             ..UpdateOptions::default()
         };
@@ -117,7 +117,7 @@ fn analytic_jacobian_is_refused_by_a_model_without_one() {
         }
     }
     let err = NoJac
-        .jacobian3(&Vector4::zeros(), JacobianMethod::Analytic)
+        .jacobian3(&Vector4::zeros(), &JacobianMethod::Analytic)
         .unwrap_err();
     assert!(matches!(err, IlcError::Unsupported { .. }));
     assert!(err.to_string().contains("central"));
@@ -175,7 +175,7 @@ fn bad_options_and_inputs_name_the_argument() {
         .unwrap_err()
         .to_string();
     assert!(msg.starts_with("error_mm"), "{msg}");
-    let msg = central_jacobian3(&m, &q, Some(0.0))
+    let msg = central_jacobian3(&m, &q, &Step::Uniform(0.0))
         .unwrap_err()
         .to_string();
     assert!(msg.starts_with("step"), "{msg}");
@@ -186,7 +186,9 @@ fn dls_damps_a_singular_jacobian_and_reports_its_condition() {
     // The tip at the remote centre: yaw and pitch do not move it.
     let model = Rcm { e: 0.0 };
     let q = Vector4::new(0.1, 0.2, 0.0, 0.0);
-    let j = model.jacobian3(&q, JacobianMethod::Central).unwrap();
+    let j = model
+        .jacobian3(&q, &JacobianMethod::Central(Step::Auto))
+        .unwrap();
     let inv = dls_inverse(&j, &DlsOptions::default()).unwrap();
     assert!(inv.condition > 1e6, "condition {}", inv.condition);
     assert!(inv.damping > 0.0);
@@ -329,4 +331,42 @@ proptest! {
         prop_assert_eq!(inv.damping, 0.0);
         prop_assert!((inv.inverse * j - Matrix3::identity()).norm() < 1e-10);
     }
+}
+
+#[test]
+fn the_iriss_chain_is_a_tip_model_whose_jacobians_agree() {
+    let chain = Chain::iriss(20.0).unwrap();
+    let q = Vector4::from_row_slice(&IRISS_HOME) + Vector4::new(0.01, -0.02, 0.5, 1.0);
+    let a = chain.jacobian3(&q, &JacobianMethod::Analytic).unwrap();
+    let c = central_jacobian3(&chain, &q, &Step::Auto).unwrap();
+    let via_chain = chain
+        .jacobian3(&q, &JacobianMethod::Central(Step::Auto))
+        .unwrap();
+    assert!((a - c).norm() < 1e-8 && (a - via_chain).norm() < 1e-8);
+}
+
+#[test]
+fn iterating_on_the_nominal_iriss_removes_the_true_robots_roll_orbit() {
+    // The paper's loop with an exact measurement: the true robot's tip at each roll is driven
+    // back to its tip at roll 0, with the nominal chain as the learning model.
+    let nominal = Chain::iriss(20.0).unwrap();
+    let truth = Chain::iriss_true(20.0, &IrissErrors::DEFAULT).unwrap();
+    let home = Vector4::from_row_slice(&IRISS_HOME);
+    let r_star = TipModel::tip(&truth, &home).unwrap();
+    let mut worst_start: f64 = 0.0;
+    let mut worst_end: f64 = 0.0;
+    for k in 1..=20 {
+        let mut q = home;
+        q[3] += (10.0 * k as f64).to_radians();
+        worst_start = worst_start.max((r_star - TipModel::tip(&truth, &q).unwrap()).norm());
+        for _ in 0..4 {
+            let e = r_star - TipModel::tip(&truth, &q).unwrap();
+            q = update_point(&nominal, &q, &e, &UpdateOptions::default())
+                .unwrap()
+                .q;
+        }
+        worst_end = worst_end.max((r_star - TipModel::tip(&truth, &q).unwrap()).norm());
+    }
+    assert!(worst_start > 0.7, "orbit {worst_start} mm");
+    assert!(worst_end < 1e-6, "after 4 updates {worst_end} mm");
 }
