@@ -12,3 +12,12 @@
 pub mod error;
 
 pub use error::IlcError;
+
+// Dynamic ILC (issue 5): FIR identification, filters, updates, certificate.
+pub mod butterworth;
+pub mod certificate;
+pub mod dynamic_ilc;
+pub mod fir;
+pub mod norm_optimal;
+pub mod phase_only;
+pub mod zero_phase;

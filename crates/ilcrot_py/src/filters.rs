@@ -1,8 +1,302 @@
-//! Bindings of the filters area.
+//! Bindings of the dynamic ILC filters: FIR identification, phase-only inversion, zero-phase
+//! Butterworth, the update, the norm-optimal step and the frequency-domain certificate.
+//!
+//! Signals keep time on the last axis; any leading axes are rows (joints). Arrays are borrowed
+//! when C-contiguous float64 and copied otherwise (other dtypes are cast); the GIL is released
+//! around the numerics.
 
+use crate::errors::ilc_err;
+use ilc_core::certificate::{certificate, Learning};
+use ilc_core::dynamic_ilc::{ilc_update, phase_only_rows, zero_phase_rows, QFilter, Rows};
+use ilc_core::fir::{fir_from_step, Window};
+use ilc_core::norm_optimal::norm_optimal_step;
+use numpy::ndarray::{ArrayD, IxDyn};
+use numpy::{
+    AllowTypeChange, IntoPyArray, PyArray1, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use std::borrow::Cow;
+
+type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+
+/// A signal array seen as rows of samples (time on the last axis).
+struct Signal<'a> {
+    data: Cow<'a, [f64]>,
+    shape: Vec<usize>,
+    rows: usize,
+    cols: usize,
+}
+
+impl Signal<'_> {
+    fn rows(&self, name: &'static str) -> PyResult<Rows<'_>> {
+        Rows::new(name, &self.data, self.rows, self.cols).map_err(ilc_err)
+    }
+}
+
+/// Views `arr` as rows; `max_ndim` bounds the accepted number of axes.
+fn signal<'a>(arr: &'a ArrayIn<'_>, name: &str, max_ndim: usize) -> PyResult<Signal<'a>> {
+    let shape = arr.shape().to_vec();
+    if shape.is_empty() || shape.len() > max_ndim {
+        let expected = if max_ndim == 2 {
+            "shape (n,) or (rows, n)".to_string()
+        } else {
+            format!("1 to {max_ndim} axes, time on the last")
+        };
+        return Err(PyValueError::new_err(format!(
+            "{name}: expected {expected}, got shape {shape:?}"
+        )));
+    }
+    let cols = shape[shape.len() - 1];
+    let rows = shape[..shape.len() - 1].iter().product();
+    let data = match arr.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(arr.as_array().iter().copied().collect()),
+    };
+    Ok(Signal {
+        data,
+        shape,
+        rows,
+        cols,
+    })
+}
+
+fn to_py<'py>(
+    py: Python<'py>,
+    shape: &[usize],
+    data: Vec<f64>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let arr = ArrayD::from_shape_vec(IxDyn(shape), data)
+        .map_err(|e| PyValueError::new_err(format!("internal shape error: {e}")))?;
+    Ok(arr.into_pyarray(py))
+}
+
+fn order_arg(order: i64) -> PyResult<usize> {
+    if order < 1 {
+        return Err(PyValueError::new_err(format!(
+            "order: expected a Butterworth order of at least 1, got {order}"
+        )));
+    }
+    usize::try_from(order).map_err(|_| PyValueError::new_err("order: too large"))
+}
+
+fn q_filter(cutoff_hz: Option<f64>, fs_hz: Option<f64>, order: i64) -> PyResult<Option<QFilter>> {
+    let order = order_arg(order)?;
+    match (cutoff_hz, fs_hz) {
+        (None, _) => Ok(None),
+        (Some(_), None) => Err(PyValueError::new_err(
+            "fs_hz: a Q filter cutoff_hz needs the sampling rate fs_hz (e.g. fs_hz=1000.0)",
+        )),
+        (Some(cutoff_hz), Some(fs_hz)) => {
+            let q = QFilter {
+                cutoff_hz,
+                fs_hz,
+                order,
+            };
+            q.design().map_err(ilc_err)?;
+            Ok(Some(q))
+        }
+    }
+}
+
+fn check_taps_match(e: &Signal<'_>, h: &Signal<'_>) -> PyResult<()> {
+    let ok = h.shape.len() == 1 || (e.shape.len() == 2 && (h.rows == e.rows || h.rows == 1));
+    if !ok {
+        return Err(PyValueError::new_err(format!(
+            "h: expected taps of shape (taps,) or ({}, taps) for e of shape {:?}, got {:?}",
+            e.rows, e.shape, h.shape
+        )));
+    }
+    Ok(())
+}
+
+/// FIR taps from a step response (paper: `h(n) = g(n) − g(n−1)`), optionally tapered.
+#[pyfunction(name = "fir_from_step", signature = (g, taps, window=None))]
+fn fir_from_step_py<'py>(
+    py: Python<'py>,
+    g: ArrayIn<'py>,
+    taps: i64,
+    window: Option<&str>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let window = match window {
+        None => Window::None,
+        Some(w) if w.eq_ignore_ascii_case("blackmanharris") => Window::BlackmanHarris,
+        Some(w) => {
+            return Err(PyValueError::new_err(format!(
+                "window: expected None or \"blackmanharris\", got {w:?}"
+            )))
+        }
+    };
+    if taps < 1 {
+        return Err(PyValueError::new_err(format!(
+            "taps: expected at least 1 tap, got {taps}"
+        )));
+    }
+    let taps = usize::try_from(taps).map_err(|_| PyValueError::new_err("taps: too large"))?;
+    let g = signal(&g, "g", 2)?;
+    let rows = g.rows("g")?;
+    let out: Result<Vec<Vec<f64>>, _> = (0..rows.rows)
+        .map(|i| fir_from_step(rows.row(i), taps, window))
+        .collect();
+    let out = out.map_err(ilc_err)?.concat();
+    let mut shape = g.shape.clone();
+    let last = shape.len() - 1;
+    shape[last] = taps;
+    to_py(py, &shape, out)
+}
+
+/// The phase-only learning filter `f[k] = Σ_n h[n]·e[k+n]` (`f = Hᵀe`, `F(z) = H(z⁻¹)`).
+#[pyfunction(name = "phase_only_filter")]
+fn phase_only_filter_py<'py>(
+    py: Python<'py>,
+    e: ArrayIn<'py>,
+    h: ArrayIn<'py>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let (e, h) = (signal(&e, "e", 2)?, signal(&h, "h", 2)?);
+    check_taps_match(&e, &h)?;
+    let (er, hr) = (e.rows("e")?, h.rows("h")?);
+    let out = py.detach(|| phase_only_rows(er, hr)).map_err(ilc_err)?;
+    to_py(py, &e.shape, out)
+}
+
+/// `scipy.signal.filtfilt(*scipy.signal.butter(order, cutoff_hz, fs=fs_hz), x)`, along the last
+/// axis.
+#[pyfunction(name = "zero_phase_lowpass", signature = (x, cutoff_hz, fs_hz, order=2))]
+fn zero_phase_lowpass_py<'py>(
+    py: Python<'py>,
+    x: ArrayIn<'py>,
+    cutoff_hz: f64,
+    fs_hz: f64,
+    order: i64,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let q = QFilter {
+        cutoff_hz,
+        fs_hz,
+        order: order_arg(order)?,
+    };
+    q.design().map_err(ilc_err)?;
+    let x = signal(&x, "x", 32)?;
+    if x.data.iter().any(|v| !v.is_finite()) {
+        return Err(PyValueError::new_err(
+            "x: expected finite samples, got NaN or infinity",
+        ));
+    }
+    let xr = x.rows("x")?;
+    let out = py.detach(|| zero_phase_rows(xr, q)).map_err(ilc_err)?;
+    to_py(py, &x.shape, out)
+}
+
+/// One dynamic ILC update `Q(u + gain·Hᵀe)` (paper, "Compensating Motor Dynamic").
+#[pyfunction(name = "ilc_update", signature = (u, e, h, gain=1.0, cutoff_hz=None, fs_hz=None, order=2))]
+#[allow(clippy::too_many_arguments)]
+fn ilc_update_py<'py>(
+    py: Python<'py>,
+    u: ArrayIn<'py>,
+    e: ArrayIn<'py>,
+    h: ArrayIn<'py>,
+    gain: f64,
+    cutoff_hz: Option<f64>,
+    fs_hz: Option<f64>,
+    order: i64,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let q = q_filter(cutoff_hz, fs_hz, order)?;
+    let (u, e, h) = (
+        signal(&u, "u", 2)?,
+        signal(&e, "e", 2)?,
+        signal(&h, "h", 2)?,
+    );
+    if u.shape != e.shape {
+        return Err(PyValueError::new_err(format!(
+            "e: expected the shape of u {:?}, got {:?}",
+            u.shape, e.shape
+        )));
+    }
+    check_taps_match(&e, &h)?;
+    let (ur, er, hr) = (u.rows("u")?, e.rows("e")?, h.rows("h")?);
+    let out = py
+        .detach(|| ilc_update(ur, er, hr, gain, q))
+        .map_err(ilc_err)?;
+    to_py(py, &u.shape, out)
+}
+
+/// The norm-optimal step `Δu = (HᵀH + ρI)⁻¹Hᵀe`, row by row, in the frequency domain.
+#[pyfunction(name = "norm_optimal_step")]
+fn norm_optimal_step_py<'py>(
+    py: Python<'py>,
+    e: ArrayIn<'py>,
+    h: ArrayIn<'py>,
+    rho: f64,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let (e, h) = (signal(&e, "e", 2)?, signal(&h, "h", 2)?);
+    check_taps_match(&e, &h)?;
+    let (er, hr) = (e.rows("e")?, h.rows("h")?);
+    let out = py
+        .detach(|| -> Result<Vec<f64>, ilc_core::IlcError> {
+            let mut out = Vec::with_capacity(er.data.len());
+            for i in 0..er.rows {
+                let hi = if hr.rows == 1 { hr.row(0) } else { hr.row(i) };
+                out.extend(norm_optimal_step(er.row(i), hi, rho)?);
+            }
+            Ok(out)
+        })
+        .map_err(ilc_err)?;
+    to_py(py, &e.shape, out)
+}
+
+/// Frequency-domain convergence certificate; returns `(freq_hz, q_gain, contraction,
+/// max_safe_gain)`.
+#[pyfunction(
+    name = "convergence_certificate",
+    signature = (h, g_plant, gain, method="phase_only", rho=0.1, cutoff_hz=None, fs_hz=1000.0, order=2, n_freq=2049)
+)]
+#[allow(clippy::too_many_arguments, clippy::type_complexity)]
+fn convergence_certificate_py<'py>(
+    py: Python<'py>,
+    h: ArrayIn<'py>,
+    g_plant: ArrayIn<'py>,
+    gain: f64,
+    method: &str,
+    rho: f64,
+    cutoff_hz: Option<f64>,
+    fs_hz: f64,
+    order: i64,
+    n_freq: usize,
+) -> PyResult<(
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray1<f64>>,
+    f64,
+)> {
+    let learning = match method {
+        "phase_only" => Learning::PhaseOnly,
+        "norm_optimal" => Learning::NormOptimal { rho },
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "method: expected \"phase_only\" or \"norm_optimal\", got {other:?}"
+            )))
+        }
+    };
+    let q = q_filter(cutoff_hz, Some(fs_hz), order)?;
+    let (h, g) = (signal(&h, "h", 1)?, signal(&g_plant, "g_plant", 1)?);
+    let (hd, gd) = (&*h.data, &*g.data);
+    let cert = py
+        .detach(|| certificate(hd, gd, gain, learning, q, fs_hz, n_freq))
+        .map_err(ilc_err)?;
+    Ok((
+        cert.freq_hz.clone().into_pyarray(py),
+        cert.q_gain.clone().into_pyarray(py),
+        cert.contraction.clone().into_pyarray(py),
+        cert.max_safe_gain,
+    ))
+}
 
 /// Adds this area's functions and classes to the `_core` module.
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(fir_from_step_py, m)?)?;
+    m.add_function(wrap_pyfunction!(phase_only_filter_py, m)?)?;
+    m.add_function(wrap_pyfunction!(zero_phase_lowpass_py, m)?)?;
+    m.add_function(wrap_pyfunction!(ilc_update_py, m)?)?;
+    m.add_function(wrap_pyfunction!(norm_optimal_step_py, m)?)?;
+    m.add_function(wrap_pyfunction!(convergence_certificate_py, m)?)?;
     Ok(())
 }

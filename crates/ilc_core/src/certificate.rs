@@ -1,0 +1,169 @@
+//! Convergence certificate of the dynamic ILC in the frequency domain.
+//!
+//! For a trial long against the plant's memory, the error of `u ← Q(u + γ·L·e)` on a plant `G`
+//! evolves per frequency as `e^{(j+1)}(ω) ≈ Q(ω)(1 − γ·L(ω)·G(ω))·e^{(j)}(ω)` (plus the part of
+//! the reference `Q` removes). Learning contracts where
+//! `ρ(ω) = |Q(ω)|·|1 − γ·L(ω)·G(ω)| < 1` and grows where it exceeds 1. Here `L = conj(Ĥ)`
+//! (phase-only, `F(z) = Ĥ(z⁻¹)`) or `conj(Ĥ)/(|Ĥ|² + ρ_w)` (norm-optimal), `Ĥ` the identified
+//! FIR, `G` any FIR model of the plant (the identified one, or the true servo's linear model in
+//! simulation), `Q` the zero-phase Butterworth (`|Q| = |B/A|²`) or 1.
+//!
+//! The largest safe gain solves `|1 − γc| ≤ 1/|Q|` (`c = L·G`) at every frequency: the quadratic
+//! `|c|²γ² − 2Re(c)γ + 1 − 1/|Q|² ≤ 0` has the root `γ⁺ = (Re c + √(Re c² − |c|²(1 − 1/|Q|²)))/|c|²`,
+//! and the certificate's bound is the smallest `γ⁺` over the grid.
+
+use crate::butterworth::zero_phase_gain;
+use crate::dynamic_ilc::QFilter;
+use crate::error::{IlcError, Result};
+use rustfft::num_complex::Complex64;
+
+/// Which learning filter `L` the update uses.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Learning {
+    /// `L = conj(Ĥ)` (the paper).
+    PhaseOnly,
+    /// `L = conj(Ĥ)/(|Ĥ|² + rho)`.
+    NormOptimal {
+        /// Regularisation weight ρ_w (> 0).
+        rho: f64,
+    },
+}
+
+/// Per-frequency contraction factors and the gain bound.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Certificate {
+    /// Frequency grid from 0 to the Nyquist frequency, Hz.
+    pub freq_hz: Vec<f64>,
+    /// `|Q(e^{jω})|` on the grid (1 without a Q filter).
+    pub q_gain: Vec<f64>,
+    /// `ρ(ω) = |Q|·|1 − γ·L·G|` for the given gain.
+    pub contraction: Vec<f64>,
+    /// The largest γ for which `ρ(ω) ≤ 1` on the whole grid (0 if none is).
+    pub max_safe_gain: f64,
+}
+
+impl Certificate {
+    /// The largest contraction factor on the grid: learning diverges somewhere above 1.
+    pub fn max_contraction(&self) -> f64 {
+        self.contraction.iter().fold(0.0, |a: f64, b| a.max(*b))
+    }
+}
+
+/// `Σ_k h[k]·e^{−jωk}` by Horner's rule in `z⁻¹`.
+pub fn fir_response(h: &[f64], w: f64) -> Complex64 {
+    let zinv = Complex64::from_polar(1.0, -w);
+    h.iter()
+        .rev()
+        .fold(Complex64::new(0.0, 0.0), |acc, hk| acc * zinv + hk)
+}
+
+/// The certificate of `u ← Q(u + gain·L·e)` with learning filter from `h_model`, on the plant
+/// `g_plant` (FIR taps, impulse response at `fs_hz`), over `n_freq ≥ 2` frequencies.
+pub fn certificate(
+    h_model: &[f64],
+    g_plant: &[f64],
+    gain: f64,
+    learning: Learning,
+    q: Option<QFilter>,
+    fs_hz: f64,
+    n_freq: usize,
+) -> Result<Certificate> {
+    if h_model.is_empty() || h_model.iter().any(|v| !v.is_finite()) {
+        return Err(IlcError::Value {
+            name: "h",
+            reason: "expected at least one finite FIR tap".into(),
+        });
+    }
+    if g_plant.is_empty() || g_plant.iter().any(|v| !v.is_finite()) {
+        return Err(IlcError::Value {
+            name: "g_plant",
+            reason: "expected at least one finite FIR tap of the plant".into(),
+        });
+    }
+    if !(fs_hz.is_finite() && fs_hz > 0.0) {
+        return Err(IlcError::Value {
+            name: "fs_hz",
+            reason: format!("expected a positive, finite sampling rate in Hz, got {fs_hz}"),
+        });
+    }
+    if n_freq < 2 {
+        return Err(IlcError::Value {
+            name: "n_freq",
+            reason: format!("expected at least 2 frequencies, got {n_freq}"),
+        });
+    }
+    if !gain.is_finite() {
+        return Err(IlcError::Value {
+            name: "gain",
+            reason: format!("expected a finite learning gain, got {gain}"),
+        });
+    }
+    if let Learning::NormOptimal { rho } = learning {
+        if !(rho.is_finite() && rho > 0.0) {
+            return Err(IlcError::Value {
+                name: "rho",
+                reason: format!("expected a positive, finite regularisation weight, got {rho}"),
+            });
+        }
+    }
+    let tf = q.map(|q| q.design()).transpose()?;
+    let mut cert = Certificate {
+        freq_hz: Vec::with_capacity(n_freq),
+        q_gain: Vec::with_capacity(n_freq),
+        contraction: Vec::with_capacity(n_freq),
+        max_safe_gain: f64::INFINITY,
+    };
+    for i in 0..n_freq {
+        let f = 0.5 * fs_hz * i as f64 / (n_freq - 1) as f64;
+        let w = 2.0 * std::f64::consts::PI * f / fs_hz;
+        let hm = fir_response(h_model, w);
+        let l = match learning {
+            Learning::PhaseOnly => hm.conj(),
+            Learning::NormOptimal { rho } => hm.conj() / (hm.norm_sqr() + rho),
+        };
+        let c = l * fir_response(g_plant, w);
+        let qg = tf.as_ref().map_or(1.0, |tf| zero_phase_gain(tf, f, fs_hz));
+        let rho_w = qg * (Complex64::new(1.0, 0.0) - gain * c).norm();
+        // Safe range of γ at this frequency.
+        let bound = if qg <= 0.0 {
+            f64::INFINITY
+        } else {
+            let r2 = 1.0 / (qg * qg);
+            let c2 = c.norm_sqr();
+            if c2 < 1e-300 {
+                if qg <= 1.0 {
+                    f64::INFINITY
+                } else {
+                    0.0
+                }
+            } else {
+                let disc = c.re * c.re - c2 * (1.0 - r2);
+                if disc < 0.0 {
+                    0.0
+                } else {
+                    ((c.re + disc.sqrt()) / c2).max(0.0)
+                }
+            }
+        };
+        cert.max_safe_gain = cert.max_safe_gain.min(bound);
+        cert.freq_hz.push(f);
+        cert.q_gain.push(qg);
+        cert.contraction.push(rho_w);
+    }
+    Ok(cert)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pure_delay_is_safe_below_two() {
+        let h = [0.0, 0.0, 1.0];
+        let c = certificate(&h, &h, 1.0, Learning::PhaseOnly, None, 1000.0, 65).unwrap();
+        assert!((c.max_safe_gain - 2.0).abs() < 1e-12);
+        assert!(c.max_contraction() < 1e-12);
+        let c = certificate(&h, &h, 2.5, Learning::PhaseOnly, None, 1000.0, 65).unwrap();
+        assert!(c.max_contraction() > 1.0);
+    }
+}

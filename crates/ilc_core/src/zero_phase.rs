@@ -1,0 +1,154 @@
+//! Zero-phase filtering: `scipy.signal.filtfilt(b, a, x)` with its default padding, the paper's
+//! `Q(z)` ("a zero phase low pass filter").
+//!
+//! Steps, as scipy takes them: odd extension of `padlen = 3·max(len(a), len(b))` samples at both
+//! ends (`2·x[0] − x[padlen..0]`, …), steady-state initial conditions `zi` (`lfilter_zi`) scaled by
+//! the first padded sample, a forward pass of the direct-form-II-transposed filter, a backward
+//! pass started from `zi` scaled by the last forward output, and the padding cut off.
+//! The passes are O(n·order): a 10⁶-sample signal takes a few milliseconds.
+
+use crate::butterworth::{butter_lowpass, TransferFunction};
+use crate::error::{IlcError, Result};
+
+/// Steady-state initial state of the direct-form-II-transposed filter for a unit step input
+/// (`scipy.signal.lfilter_zi`): the state `zi` for which filtering a constant 1 starting from
+/// `zi` gives a constant output `B(1)/A(1)`.
+///
+/// scipy solves `(I − Aᵀ_companion)·zi = b[1:] − a[1:]·b[0]`; that system is bidiagonal plus a
+/// first column, so it is solved here in closed form: summing its rows gives
+/// `zi[0] = Σ rhs / Σ a`, then `zi[i+1] = zi[i] + a[i+1]·zi[0] − rhs[i]`.
+/// `a` must be normalised (`a[0] = 1`) and as long as `b`.
+pub fn lfilter_zi(tf: &TransferFunction) -> Vec<f64> {
+    let n = tf.a.len().max(tf.b.len());
+    if n < 2 {
+        return Vec::new();
+    }
+    let coef = |c: &[f64], i: usize| c.get(i).copied().unwrap_or(0.0);
+    let b0 = coef(&tf.b, 0);
+    let rhs: Vec<f64> = (1..n)
+        .map(|i| coef(&tf.b, i) - coef(&tf.a, i) * b0)
+        .collect();
+    let sum_a: f64 = (0..n).map(|i| coef(&tf.a, i)).sum();
+    let z0 = rhs.iter().sum::<f64>() / sum_a;
+    let mut zi = Vec::with_capacity(n - 1);
+    zi.push(z0);
+    for i in 0..n - 2 {
+        let next = zi[i] + coef(&tf.a, i + 1) * z0 - rhs[i];
+        zi.push(next);
+    }
+    zi
+}
+
+/// One direct-form-II-transposed pass (`scipy.signal.lfilter` with `zi`), in place over `x`,
+/// in the direction given by `reverse`. `z` holds the state and is updated.
+fn lfilter_in_place(b: &[f64], a: &[f64], x: &mut [f64], z: &mut [f64], reverse: bool) {
+    let n = b.len();
+    let step = |xn: f64, z: &mut [f64]| -> f64 {
+        let yn = z[0] + b[0] * xn;
+        for k in 0..n - 2 {
+            z[k] = z[k + 1] + xn * b[k + 1] - yn * a[k + 1];
+        }
+        z[n - 2] = xn * b[n - 1] - yn * a[n - 1];
+        yn
+    };
+    // Second order (the default Q) gets an unrolled loop: it is the hot path of ilc_update.
+    if n == 3 {
+        let (b0, b1, b2, a1, a2) = (b[0], b[1], b[2], a[1], a[2]);
+        let (mut z0, mut z1) = (z[0], z[1]);
+        let mut kernel = |v: &mut f64| {
+            let xn = *v;
+            let yn = z0 + b0 * xn;
+            z0 = z1 + xn * b1 - yn * a1;
+            z1 = xn * b2 - yn * a2;
+            *v = yn;
+        };
+        if reverse {
+            x.iter_mut().rev().for_each(&mut kernel);
+        } else {
+            x.iter_mut().for_each(&mut kernel);
+        }
+        z[0] = z0;
+        z[1] = z1;
+        return;
+    }
+    if reverse {
+        for v in x.iter_mut().rev() {
+            *v = step(*v, z);
+        }
+    } else {
+        for v in x.iter_mut() {
+            *v = step(*v, z);
+        }
+    }
+}
+
+/// The default pad length of `filtfilt`: `3·max(len(a), len(b))`.
+pub fn default_padlen(tf: &TransferFunction) -> usize {
+    3 * tf.a.len().max(tf.b.len())
+}
+
+/// Forward-backward filtering of one signal with odd-extension padding
+/// (`scipy.signal.filtfilt(b, a, x)`, `padtype="odd"`, default `padlen`, `method="pad"`).
+/// `a[0]` must be 1 and `b`, `a` of equal length (as `butter` returns them).
+/// Error: `x` not longer than the pad length.
+pub fn filtfilt(tf: &TransferFunction, x: &[f64]) -> Result<Vec<f64>> {
+    let edge = default_padlen(tf);
+    let n = x.len();
+    if n <= edge {
+        return Err(IlcError::Value {
+            name: "x",
+            reason: format!(
+                "the signal must be longer than the filter's padding of {edge} samples \
+                 (3·(order + 1)), got {n} samples; use a longer signal or a lower order"
+            ),
+        });
+    }
+    let mut ext = Vec::with_capacity(n + 2 * edge);
+    let (first, last) = (x[0], x[n - 1]);
+    ext.extend((1..=edge).rev().map(|i| 2.0 * first - x[i]));
+    ext.extend_from_slice(x);
+    ext.extend((1..=edge).map(|i| 2.0 * last - x[n - 1 - i]));
+    let zi = lfilter_zi(tf);
+    let x0 = ext[0];
+    let mut z: Vec<f64> = zi.iter().map(|v| v * x0).collect();
+    lfilter_in_place(&tf.b, &tf.a, &mut ext, &mut z, false);
+    let y0 = ext[ext.len() - 1];
+    let mut z: Vec<f64> = zi.iter().map(|v| v * y0).collect();
+    lfilter_in_place(&tf.b, &tf.a, &mut ext, &mut z, true);
+    ext.truncate(edge + n);
+    ext.drain(..edge);
+    Ok(ext)
+}
+
+/// `scipy.signal.filtfilt(*scipy.signal.butter(order, cutoff_hz, fs=fs_hz), x)`: the zero-phase
+/// Butterworth low-pass of one signal. Its magnitude response is `|B/A|²` (order doubled, −6 dB at
+/// `cutoff_hz`), its phase zero.
+///
+/// ```
+/// let x: Vec<f64> = (0..200).map(|k| (k as f64 * 0.01).sin()).collect();
+/// let y = ilc_core::zero_phase::zero_phase_lowpass(&x, 50.0, 1000.0, 2).unwrap();
+/// assert!((y[100] - x[100]).abs() < 1e-3); // a slow sine passes unchanged, without delay
+/// ```
+pub fn zero_phase_lowpass(x: &[f64], cutoff_hz: f64, fs_hz: f64, order: usize) -> Result<Vec<f64>> {
+    let tf = butter_lowpass(order, cutoff_hz, fs_hz)?;
+    filtfilt(&tf, x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steady_state_of_a_step_is_kept() {
+        let tf = butter_lowpass(3, 20.0, 1000.0).unwrap();
+        let y = filtfilt(&tf, &vec![2.5; 64]).unwrap();
+        assert!(y.iter().all(|v| (v - 2.5).abs() < 1e-12));
+    }
+
+    #[test]
+    fn short_signal_is_refused() {
+        let tf = butter_lowpass(2, 20.0, 1000.0).unwrap();
+        assert!(filtfilt(&tf, &[1.0; 9]).is_err());
+        assert!(filtfilt(&tf, &[1.0; 10]).is_ok());
+    }
+}
