@@ -34,3 +34,12 @@ pub mod interp;
 pub mod kinematic_ilc;
 
 pub use kinematic_ilc::TipModel;
+
+// --- dynamic ILC (issue 5): FIR identification, filters, updates, certificate ------------
+pub mod butterworth;
+pub mod certificate;
+pub mod dynamic_ilc;
+pub mod fir;
+pub mod norm_optimal;
+pub mod phase_only;
+pub mod zero_phase;
