@@ -1,0 +1,288 @@
+//! Properties of the serial-chain kinematics over random robots and poses: the pose equals the
+//! product of the link transforms written out independently from their definitions, the
+//! analytic Jacobian equals the central difference, batching changes nothing, joint scale and
+//! offset act as documented.
+
+use ilc_core::{Chain, DhConvention, DhLink, IlcError, JacobianMethod, JointKind, Link, Step};
+use nalgebra::{IsometryMatrix3, Matrix4, Rotation3, Translation3, Vector3};
+use proptest::prelude::*;
+
+const PI: f64 = std::f64::consts::PI;
+
+/// Elementary homogeneous matrices written out from their definitions (not via the crate).
+fn rz(t: f64) -> Matrix4<f64> {
+    let (s, c) = t.sin_cos();
+    Matrix4::new(c, -s, 0., 0., s, c, 0., 0., 0., 0., 1., 0., 0., 0., 0., 1.)
+}
+fn rx(t: f64) -> Matrix4<f64> {
+    let (s, c) = t.sin_cos();
+    Matrix4::new(1., 0., 0., 0., 0., c, -s, 0., 0., s, c, 0., 0., 0., 0., 1.)
+}
+fn tz(d: f64) -> Matrix4<f64> {
+    let mut m = Matrix4::identity();
+    m[(2, 3)] = d;
+    m
+}
+fn tx(a: f64) -> Matrix4<f64> {
+    let mut m = Matrix4::identity();
+    m[(0, 3)] = a;
+    m
+}
+
+/// The DH link matrix with the joint value substituted, straight from the convention's formula.
+fn dh_matrix(l: &DhLink, conv: DhConvention, q: f64) -> Matrix4<f64> {
+    let (theta, d) = match l.kind {
+        JointKind::Revolute => (l.theta + q, l.d),
+        JointKind::Prismatic => (l.theta, l.d + q),
+    };
+    match conv {
+        DhConvention::Standard => rz(theta) * tz(d) * tx(l.a) * rx(l.alpha),
+        DhConvention::Modified => rx(l.alpha) * tx(l.a) * rz(theta) * tz(d),
+    }
+}
+
+fn isometry() -> impl Strategy<Value = IsometryMatrix3<f64>> {
+    (
+        prop::array::uniform3(-1.0..1.0f64),
+        -PI..PI,
+        prop::array::uniform3(-200.0..200.0f64),
+    )
+        .prop_filter("axis must not vanish", |(a, _, _)| {
+            Vector3::from(*a).norm() > 1e-3
+        })
+        .prop_map(|(a, angle, t)| {
+            let axis = nalgebra::Unit::new_normalize(Vector3::from(a));
+            IsometryMatrix3::from_parts(
+                Translation3::from(Vector3::from(t)),
+                Rotation3::from_axis_angle(&axis, angle),
+            )
+        })
+}
+
+fn dh_link() -> impl Strategy<Value = DhLink> {
+    (
+        any::<bool>(),
+        -PI..PI,
+        -300.0..300.0f64,
+        -300.0..300.0f64,
+        -PI..PI,
+    )
+        .prop_map(|(revolute, theta, d, a, alpha)| {
+            let kind = if revolute {
+                JointKind::Revolute
+            } else {
+                JointKind::Prismatic
+            };
+            DhLink {
+                kind,
+                theta,
+                d,
+                a,
+                alpha,
+            }
+        })
+}
+
+/// A random DH robot of 1-7 joints with base and tool, and a pose for it.
+fn dh_robot() -> impl Strategy<
+    Value = (
+        Vec<DhLink>,
+        DhConvention,
+        IsometryMatrix3<f64>,
+        IsometryMatrix3<f64>,
+        Vec<f64>,
+    ),
+> {
+    (
+        prop::collection::vec(dh_link(), 1..8),
+        any::<bool>(),
+        isometry(),
+        isometry(),
+    )
+        .prop_flat_map(|(links, modified, base, tool)| {
+            let n = links.len();
+            let conv = if modified {
+                DhConvention::Modified
+            } else {
+                DhConvention::Standard
+            };
+            (
+                Just(links),
+                Just(conv),
+                Just(base),
+                Just(tool),
+                prop::collection::vec(-3.0..3.0f64, n),
+            )
+        })
+}
+
+fn scale_of(links: &[DhLink], base: &IsometryMatrix3<f64>, tool: &IsometryMatrix3<f64>) -> f64 {
+    1.0 + base.translation.vector.norm()
+        + tool.translation.vector.norm()
+        + links
+            .iter()
+            .map(|l| l.a.abs() + l.d.abs() + 3.0)
+            .sum::<f64>()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, rng_seed: proptest::test_runner::RngSeed::Fixed(2), ..ProptestConfig::default() })]
+
+    #[test]
+    fn pose_equals_product_of_link_transforms((links, conv, base, tool, q) in dh_robot()) {
+        let chain = Chain::from_dh(&links, conv, base, tool).unwrap();
+        let mut expected = base.to_homogeneous();
+        for (l, &qi) in links.iter().zip(&q) {
+            expected *= dh_matrix(l, conv, qi);
+        }
+        expected *= tool.to_homogeneous();
+        let got = chain.pose(&q).unwrap().to_homogeneous();
+        let tol = 1e-12 * scale_of(&links, &base, &tool);
+        prop_assert!((got - expected).amax() < tol, "pose differs by {:e}", (got - expected).amax());
+        prop_assert_eq!(chain.tip(&q).unwrap(), chain.pose(&q).unwrap().translation.vector);
+    }
+
+    #[test]
+    fn analytic_jacobian_equals_central_difference((links, conv, base, tool, q) in dh_robot()) {
+        let chain = Chain::from_dh(&links, conv, base, tool).unwrap();
+        let analytic = chain.jacobian(&q, &JacobianMethod::Analytic).unwrap();
+        let central = chain.jacobian(&q, &JacobianMethod::Central(Step::Auto)).unwrap();
+        // Default-step error ~ eps^(2/3) relative to the reach (module docs of jacobian.rs).
+        let tol = 1e-8 * scale_of(&links, &base, &tool);
+        prop_assert!((&analytic - &central).amax() < tol, "differ by {:e}", (&analytic - &central).amax());
+        let user = chain.jacobian(&q, &JacobianMethod::Central(Step::Uniform(1e-5))).unwrap();
+        prop_assert!((&analytic - &user).amax() < 1e2 * tol);
+    }
+
+    #[test]
+    fn batched_results_equal_single_pose_results((links, conv, base, tool, q) in dh_robot(), m in 1usize..5) {
+        let chain = Chain::from_dh(&links, conv, base, tool).unwrap();
+        let n = chain.n_joints();
+        // m poses: q shifted by k * 0.1 per joint.
+        let batch: Vec<f64> = (0..m).flat_map(|k| q.iter().map(move |v| v + 0.1 * k as f64)).collect();
+        let mut poses = vec![0.0; 16 * m];
+        let mut tips = vec![0.0; 3 * m];
+        let mut jac = vec![0.0; 3 * n * m];
+        chain.poses_into(&batch, &mut poses).unwrap();
+        chain.tips_jacobians_into(&batch, &JacobianMethod::Analytic, Some(&mut tips), &mut jac).unwrap();
+        for k in 0..m {
+            let qk = &batch[k * n..(k + 1) * n];
+            let (tip, j) = chain.tip_jacobian(qk, &JacobianMethod::Analytic).unwrap();
+            let pose = chain.pose(qk).unwrap().to_homogeneous();
+            for r in 0..4 {
+                for c in 0..4 {
+                    prop_assert_eq!(poses[16 * k + 4 * r + c], pose[(r, c)]);
+                }
+            }
+            for r in 0..3 {
+                prop_assert_eq!(tips[3 * k + r], tip[r]);
+                for c in 0..n {
+                    prop_assert_eq!(jac[3 * n * k + n * r + c], j[(r, c)]);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn joint_scale_and_offset_act_as_s_q_plus_o(
+        (links, conv, base, tool, q) in dh_robot(),
+        s in prop::collection::vec(0.5..1.5f64, 7),
+        o in prop::collection::vec(-0.3..0.3f64, 7),
+    ) {
+        let nominal = Chain::from_dh(&links, conv, base, tool).unwrap();
+        let scaled_links: Vec<Link> = links.iter().zip(&s).zip(&o).map(|((l, &s), &o)| {
+            let mut link = l.to_link(conv);
+            link.scale = s;
+            link.offset = o;
+            link
+        }).collect();
+        let scaled = Chain::new(scaled_links, base, tool).unwrap();
+        let q_eff: Vec<f64> = q.iter().zip(&s).zip(&o).map(|((q, s), o)| s * q + o).collect();
+        let tol = 1e-12 * scale_of(&links, &base, &tool);
+        let d = (scaled.pose(&q).unwrap().to_homogeneous() - nominal.pose(&q_eff).unwrap().to_homogeneous()).amax();
+        prop_assert!(d < tol, "pose(q) with s, o differs from nominal pose(s q + o) by {d:e}");
+        // Chain rule: column i is scaled by s_i.
+        let js = scaled.jacobian(&q, &JacobianMethod::Analytic).unwrap();
+        let jn = nominal.jacobian(&q_eff, &JacobianMethod::Analytic).unwrap();
+        for (i, si) in s.iter().take(q.len()).enumerate() {
+            prop_assert!((js.column(i) - jn.column(i) * *si).amax() < 1e2 * tol);
+        }
+    }
+}
+
+#[test]
+fn revolute_joint_turns_about_its_axis_by_q() {
+    // One revolute joint about z with a 10 mm arm along x: q = 90 deg puts the tip on +y.
+    let link = Link::new(
+        JointKind::Revolute,
+        IsometryMatrix3::identity(),
+        IsometryMatrix3::translation(10.0, 0.0, 0.0),
+    );
+    let chain = Chain::new(
+        vec![link],
+        IsometryMatrix3::identity(),
+        IsometryMatrix3::identity(),
+    )
+    .unwrap();
+    let tip = chain.tip(&[PI / 2.0]).unwrap();
+    assert!((tip - Vector3::new(0.0, 10.0, 0.0)).norm() < 1e-12);
+    let j = chain.jacobian(&[0.0], &JacobianMethod::Analytic).unwrap();
+    assert!((j.column(0) - Vector3::new(0.0, 10.0, 0.0)).norm() < 1e-12);
+}
+
+#[test]
+fn bad_inputs_are_errors_naming_the_argument() {
+    let links = [
+        DhLink::revolute(0.0, 0.0, 1.0, 0.0),
+        DhLink::prismatic(0.0, 0.0, 0.0, 0.0),
+    ];
+    let id = IsometryMatrix3::identity();
+    let chain = Chain::from_dh(&links, DhConvention::Standard, id, id).unwrap();
+    let name = |e: IlcError| match e {
+        IlcError::Shape { name, .. } | IlcError::Value { name, .. } => name,
+    };
+    assert_eq!(name(chain.tip(&[0.0]).unwrap_err()), "q");
+    assert_eq!(name(chain.tip(&[0.0, f64::NAN]).unwrap_err()), "q");
+    assert_eq!(name(chain.pose(&[f64::INFINITY, 0.0]).unwrap_err()), "q");
+    let bad_step = JacobianMethod::Central(Step::Uniform(0.0));
+    assert_eq!(
+        name(chain.jacobian(&[0.0, 0.0], &bad_step).unwrap_err()),
+        "step"
+    );
+    let short = JacobianMethod::Central(Step::PerJoint(vec![1e-6]));
+    assert_eq!(
+        name(chain.jacobian(&[0.0, 0.0], &short).unwrap_err()),
+        "step"
+    );
+    let mut out = vec![0.0; 5];
+    assert_eq!(
+        name(chain.tips_into(&[0.0, 0.0, 1.0], &mut out).unwrap_err()),
+        "q"
+    );
+    assert_eq!(
+        name(chain.tips_into(&[0.0, 0.0], &mut out).unwrap_err()),
+        "out"
+    );
+    assert_eq!(
+        name(Chain::from_dh(&[], DhConvention::Standard, id, id).unwrap_err()),
+        "links"
+    );
+    let mut link = links[0].to_link(DhConvention::Standard);
+    link.scale = 0.0;
+    assert_eq!(name(Chain::new(vec![link], id, id).unwrap_err()), "links");
+    let sheared = ilc_core::rigid_from_row_major(
+        "base",
+        &[
+            1.0, 0.1, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+        ],
+    );
+    assert_eq!(name(sheared.unwrap_err()), "base");
+    assert_eq!(
+        name(chain.roll_excursion(&[0.0, 0.0], 1, PI).unwrap_err()),
+        "joint"
+    );
+    assert_eq!(
+        name(chain.roll_excursion(&[0.0, 0.0], 0, -1.0).unwrap_err()),
+        "range_rad"
+    );
+}
