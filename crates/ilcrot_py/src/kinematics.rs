@@ -312,6 +312,7 @@ impl KinematicChain {
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let n = self.chain.n_joints();
         let (_, q) = self.q_rows(&q)?;
+        self.chain.check_batch(&q).map_err(ilc_err)?;
         let out = py
             .detach(|| {
                 q.chunks_exact(n)
