@@ -147,7 +147,7 @@ def test_bad_joint_values_are_rejected_by_every_entry(q: object, exc: type[Excep
     robot = Robot.iriss()
     for call in (robot.pose, robot.tip, robot.jacobian, robot.roll_excursion, robot.tip_and_jacobian):
         with pytest.raises(exc, match=match):
-            call(q)  # type: ignore[operator]
+            call(q)  # type: ignore[operator, arg-type]
 
 
 def test_bad_jacobian_method_and_step() -> None:
@@ -208,18 +208,18 @@ def test_zero_errors_give_the_nominal_robot_exactly() -> None:
 
 def test_default_errors_orbit_850_um_over_a_180_degree_roll() -> None:
     robot = Robot.iriss(IrissErrors.default())
-    peak_um = 1e3 * robot.roll_excursion(IRISS_HOME)
+    peak_um = 1e3 * float(robot.roll_excursion(IRISS_HOME))
     assert abs(peak_um - 850.0) < 1.0
     rolls = np.radians(np.linspace(0.0, 180.0, 18001))
     orbit = robot.roll_orbit(IRISS_HOME, rolls)
     sampled_um = 1e3 * np.linalg.norm(orbit - orbit[0], axis=1).max()
     assert abs(sampled_um - peak_um) < 1e-6
-    assert 1e3 * Robot.iriss().roll_excursion(IRISS_HOME) < 1e-9
+    assert 1e3 * float(Robot.iriss().roll_excursion(IRISS_HOME)) < 1e-9
 
 
 def test_roll_excursion_over_short_ranges_is_the_chord() -> None:
     robot = Robot.iriss(IrissErrors.default())
-    full = robot.roll_excursion(IRISS_HOME)
+    full = float(robot.roll_excursion(IRISS_HOME))
     assert math.isclose(robot.roll_excursion(IRISS_HOME, range_rad=np.pi / 3), full * math.sin(np.pi / 6))
     assert robot.roll_excursion(IRISS_HOME, range_rad=0.0) == 0.0
     with pytest.raises(ValueError, match="joint 2 is prismatic"):
@@ -239,7 +239,7 @@ def test_random_errors_are_deterministic_and_scale_linearly() -> None:
     assert half.tool_tip_offset_mm == tuple(0.5 * v for v in a.tool_tip_offset_mm)
     assert math.isclose(half.q3_scale - 1.0, 0.5 * (a.q3_scale - 1.0))
     # Typical starts of the paper: 200 um to over 1000 um.
-    peaks_um = [1e3 * Robot.iriss(IrissErrors.random(s)).roll_excursion(IRISS_HOME) for s in range(200)]
+    peaks_um = [1e3 * float(Robot.iriss(IrissErrors.random(s)).roll_excursion(IRISS_HOME)) for s in range(200)]
     assert 300 < np.median(peaks_um) < 700
     assert np.percentile(peaks_um, 90) > 700
 

@@ -3,11 +3,11 @@ robots of both conventions with base and tool: poses to 1e-9, position Jacobians
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation  # type: ignore[import-untyped]
 
 import ilcrot
 
@@ -50,7 +50,7 @@ def rtb_robot(links: list[dict[str, Any]], modified: bool, base: np.ndarray, too
 
 @pytest.mark.parametrize("convention", ["standard", "modified"])
 @pytest.mark.parametrize("seed", range(12))
-def test_pose_and_jacobian_equal_roboticstoolbox(convention: str, seed: int) -> None:
+def test_pose_and_jacobian_equal_roboticstoolbox(convention: Literal["standard", "modified"], seed: int) -> None:
     rng = np.random.default_rng(1000 * seed + (convention == "modified"))
     n = int(rng.integers(1, 8))
     links = random_links(rng, n)
@@ -74,7 +74,7 @@ def test_pose_and_jacobian_equal_roboticstoolbox(convention: str, seed: int) -> 
 
 def test_iriss_chain_equals_its_roboticstoolbox_twin() -> None:
     """The nominal IRISS is the modified-DH chain its docs list."""
-    links = [
+    links: list[dict[str, Any]] = [
         {"type": "R"},
         {"type": "R", "alpha": -np.pi / 2},
         {"type": "P", "alpha": -np.pi / 2},

@@ -138,7 +138,8 @@ class IrissErrors:
         Mostly a bent needle (e = 200 um, tangent tilt 2e/L) and a 0.55 deg tool tilt in the
         roll collet, plus RCM misses, homing offsets and a 0.3 % lead-screw scale error.
         """
-        return cls(**_core.iriss_default_errors())
+        values: dict[str, Any] = dict(_core.iriss_default_errors())
+        return cls(**values)
 
     @classmethod
     def random(cls, seed: int, scale: float = 1.0) -> IrissErrors:
@@ -407,7 +408,9 @@ class Robot:
             raise ValueError(f"joint: joint {joint} is prismatic; a roll needs a revolute joint")
         return joint
 
-    def roll_excursion(self, q: ArrayLike, range_rad: float = math.pi, joint: int | None = None) -> Any:
+    def roll_excursion(
+        self, q: ArrayLike, range_rad: float = math.pi, joint: int | None = None
+    ) -> float | NDArray[np.float64]:
         """Peak tip displacement (mm) when ``joint`` (default: the last, the IRISS roll q4)
         turns by ``r`` in ``[0, range_rad]`` from ``q``: ``max_r |tip(q + r e_j) - tip(q)|``.
 
