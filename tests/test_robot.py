@@ -265,6 +265,20 @@ def test_iriss_errors_validate_their_fields() -> None:
         e.q3_scale = 2.0  # type: ignore[misc]
 
 
+def test_robots_survive_pickling() -> None:
+    import pickle
+
+    q = np.random.default_rng(9).uniform(-1, 1, (5, 4))
+    for robot in (Robot.iriss(IrissErrors.random(2), tip_distance_mm=15.0), Robot.iriss()):
+        clone = pickle.loads(pickle.dumps(robot))
+        np.testing.assert_array_equal(clone.pose(q), robot.pose(q))
+    base = np.eye(4)
+    base[:3, 3] = [1.0, 2.0, 3.0]
+    arm = Robot.from_dh(PLANAR, convention="modified", base=base)
+    clone = pickle.loads(pickle.dumps(arm))
+    np.testing.assert_array_equal(clone.pose(q[:, :3]), arm.pose(q[:, :3]))
+
+
 def test_repr_names_the_model_and_joints() -> None:
     text = repr(Robot.iriss(IrissErrors.default()))
     assert "IRISS true" in text and "RRPR" in text and "n_joints=4" in text

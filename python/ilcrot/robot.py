@@ -210,12 +210,20 @@ class Robot:
     needle axis pointing shaft -> tip.
     """
 
-    __slots__ = ("_chain",)
+    __slots__ = ("_chain", "_spec")
 
-    def __init__(self, chain: _core.KinematicChain) -> None:
+    def __init__(self, chain: _core.KinematicChain, _spec: tuple[Any, ...] | None = None) -> None:
         if not isinstance(chain, _core.KinematicChain):
             raise TypeError("chain: expected an ilcrot._core.KinematicChain; use Robot.from_dh or Robot.iriss")
         self._chain = chain
+        # How to rebuild this robot (classmethod name and arguments): makes it picklable, so
+        # it can travel to worker processes (multiprocessing, Dask).
+        self._spec = _spec
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        if self._spec is None:
+            raise TypeError("this Robot was built from a raw chain and cannot be pickled")
+        return (_rebuild, self._spec)
 
     @classmethod
     def from_dh(
@@ -282,7 +290,8 @@ class Robot:
             _transform("base", base),
             _transform("tool", tool),
         )
-        return cls(chain)
+        clean = [{"type": t, "theta": th, "d": d, "a": a, "alpha": al} for t, th, d, a, al in zip(*cols.values())]
+        return cls(chain, ("from_dh", clean, convention, _transform("tool", tool), _transform("base", base)))
 
     @classmethod
     def iriss(cls, errors: IrissErrors | None = None, tip_distance_mm: float = IRISS_TIP_DISTANCE_MM) -> Robot:
@@ -297,7 +306,7 @@ class Robot:
             raise TypeError(f"errors: expected ilcrot.IrissErrors or None, got {type(errors).__name__}")
         dist = _real("tip_distance_mm", tip_distance_mm)
         payload = None if errors is None else {k: list(v) if isinstance(v, tuple) else v for k, v in errors.as_dict().items()}
-        return cls(_core.KinematicChain.iriss(dist, payload))
+        return cls(_core.KinematicChain.iriss(dist, payload), ("iriss", errors, dist))
 
     @property
     def n_joints(self) -> int:
@@ -441,3 +450,12 @@ class Robot:
         qs = np.repeat(q2, rolls.shape[0], axis=0)
         qs[:, j] += rolls
         return self.tip(qs)
+
+
+def _rebuild(kind: str, *args: Any) -> Robot:
+    """Unpickles a :class:`Robot` from the constructor call recorded in ``Robot._spec``."""
+    if kind == "from_dh":
+        return Robot.from_dh(*args)
+    if kind == "iriss":
+        return Robot.iriss(*args)
+    raise ValueError(f"cannot rebuild a Robot from {kind!r}")
