@@ -5,6 +5,16 @@
 //! at least [`PARALLEL_MIN_POSES`] poses are split over rayon's threads in chunks of
 //! [`CHUNK_POSES`]; below that, thread hand-off costs more than it saves (one IRISS pose is a
 //! fraction of a microsecond).
+//!
+//! ```
+//! use ilc_core::{Chain, JacobianMethod, IRISS_HOME};
+//! let robot = Chain::iriss(20.0).unwrap();
+//! let q: Vec<f64> = [IRISS_HOME, [0.1, 0.9, 1.0, 2.0]].concat(); // m = 2 poses
+//! let (mut tips, mut jac) = (vec![0.0; 2 * 3], vec![0.0; 2 * 3 * 4]);
+//! robot.tips_jacobians_into(&q, &JacobianMethod::Analytic, Some(&mut tips), &mut jac).unwrap();
+//! let single = robot.jacobian(&q[4..], &JacobianMethod::Analytic).unwrap();
+//! assert_eq!(jac[12 + 4 + 2], single[(1, 2)]); // pose 1, row y, joint q3
+//! ```
 
 use nalgebra::Vector3;
 use rayon::prelude::*;

@@ -23,7 +23,7 @@
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3};
 
-use crate::chain::{Chain, JointKind};
+use crate::chain::Chain;
 use crate::dh::{rot_x, rot_y, trans, DhConvention, DhLink};
 use crate::error::{IlcError, Result};
 use nalgebra::IsometryMatrix3;
@@ -175,7 +175,6 @@ impl Chain {
         let [dx, dy] = e.q2_axis_offset_mm;
         links[1].before *= trans(dx, dy, 0.0);
         links[1].after = trans(-dx, -dy, 0.0) * links[1].after;
-        debug_assert_eq!(links[2].kind, JointKind::Prismatic);
         links[2].scale = e.q3_scale;
         // The tool sits on the roll stage offset and tilted from the roll axis.
         let [ox, oy] = e.q4_axis_offset_mm;

@@ -13,6 +13,14 @@
 //!
 //! Seen by an OCT the circle appears as the paper's ellipse (its projection). A perfectly
 //! coaxial needle has `ρ = 0`.
+//!
+//! ```
+//! use ilc_core::{Chain, IrissErrors, IRISS_HOME};
+//! let truth = Chain::iriss_true(20.0, &IrissErrors::DEFAULT).unwrap();
+//! let peak_um = 1e3 * truth.roll_excursion(&IRISS_HOME, 3, std::f64::consts::PI).unwrap();
+//! assert!((peak_um - 850.0).abs() < 1.0);
+//! assert!(Chain::iriss(20.0).unwrap().roll_excursion(&IRISS_HOME, 3, 3.0).unwrap() < 1e-12);
+//! ```
 
 use nalgebra::Vector3;
 
