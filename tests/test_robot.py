@@ -283,3 +283,39 @@ def test_repr_names_the_model_and_joints() -> None:
     text = repr(Robot.iriss(IrissErrors.default()))
     assert "IRISS true" in text and "RRPR" in text and "n_joints=4" in text
     assert "standard DH" in repr(Robot.from_dh(PLANAR))
+
+
+def test_general_form_chain_equals_its_dh_special_case() -> None:
+    """T = base * prod(A_i M_i(s q + o) B_i) * tool with standard-DH A, B and s = 1, o = 0 is
+    the DH robot; a joint scale and offset act as s q + o."""
+    from ilcrot import _core
+
+    def rz(t: float) -> np.ndarray:
+        m = np.eye(4)
+        m[:2, :2] = [[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]]
+        return m
+
+    def tx(a: float) -> np.ndarray:
+        m = np.eye(4)
+        m[0, 3] = a
+        return m
+
+    # Standard DH revolute link: A = Rz(theta), B = Tz(d) Tx(a) Rx(alpha); here theta = 0.2, a = 100.
+    before = np.stack([rz(0.2), np.eye(4)])
+    after = np.stack([tx(100.0), tx(50.0)])
+    dh = Robot.from_dh([{"type": "R", "theta": 0.2, "a": 100.0}, {"type": "R", "a": 50.0}])
+    general = Robot(_core.KinematicChain.from_links(["R", "R"], before, after, [1.0, 1.0], [0.0, 0.0], np.eye(4), np.eye(4)))
+    q = np.array([0.3, -0.7])
+    np.testing.assert_allclose(general.pose(q), dh.pose(q), atol=1e-12)
+    scaled = Robot(_core.KinematicChain.from_links(["R", "R"], before, after, [2.0, 1.0], [0.0, 0.1], np.eye(4), np.eye(4)))
+    np.testing.assert_allclose(scaled.pose(q), dh.pose([0.6, -0.6]), atol=1e-12)
+    with pytest.raises(ValueError, match=r"before: expected shape \(2, 4, 4\)"):
+        _core.KinematicChain.from_links(["R", "R"], before[:1], after, [1.0, 1.0], [0.0, 0.0], np.eye(4), np.eye(4))
+    with pytest.raises(ValueError, match=r"links: link 0: scale must be finite and non-zero"):
+        _core.KinematicChain.from_links(["R", "R"], before, after, [0.0, 1.0], [0.0, 0.0], np.eye(4), np.eye(4))
+    with pytest.raises(ValueError, match=r"kinds\[1\]"):
+        _core.KinematicChain.from_links(["R", "Q"], before, after, [1.0, 1.0], [0.0, 0.0], np.eye(4), np.eye(4))
+    with pytest.raises(TypeError, match="cannot be pickled"):
+        import pickle
+
+        pickle.dumps(general)
