@@ -217,6 +217,13 @@ def test_default_errors_orbit_850_um_over_a_180_degree_roll() -> None:
     assert 1e3 * float(Robot.iriss().roll_excursion(IRISS_HOME)) < 1e-9
 
 
+def test_roll_orbit_size_is_a_property_of_the_tool_not_the_pose() -> None:
+    robot = Robot.iriss(IrissErrors.default())
+    qs = np.random.default_rng(10).uniform(-1.5, 1.5, (100, 4))
+    peaks = np.asarray(robot.roll_excursion(qs))
+    np.testing.assert_allclose(peaks, robot.roll_excursion(IRISS_HOME), rtol=1e-9)
+
+
 def test_roll_excursion_over_short_ranges_is_the_chord() -> None:
     robot = Robot.iriss(IrissErrors.default())
     full = float(robot.roll_excursion(IRISS_HOME))

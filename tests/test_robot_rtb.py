@@ -72,6 +72,16 @@ def test_pose_and_jacobian_equal_roboticstoolbox(convention: Literal["standard",
         np.testing.assert_allclose(central[k], expected_jac, rtol=0, atol=1e-6)
 
 
+def test_spatialmath_transforms_are_accepted_as_base_and_tool() -> None:
+    rng = np.random.default_rng(42)
+    links = random_links(rng, 3)
+    base, tool = random_transform(rng), random_transform(rng)
+    with_arrays = ilcrot.Robot.from_dh(links, tool=tool, base=base)
+    with_se3 = ilcrot.Robot.from_dh(links, tool=SE3(tool, check=False), base=SE3(base, check=False))
+    q = rng.uniform(-1, 1, 3)
+    np.testing.assert_array_equal(with_se3.pose(q), with_arrays.pose(q))
+
+
 def test_iriss_chain_equals_its_roboticstoolbox_twin() -> None:
     """The nominal IRISS is the modified-DH chain its docs list."""
     links: list[dict[str, Any]] = [

@@ -78,7 +78,8 @@ impl IrissErrors {
     /// mostly from a bent needle (e = 200 µm, tangent tilt β ≈ 2e/L as for a circular bend) and a
     /// 0.55° tool tilt in the roll collet (≈ 190 µm at 20 mm), plus 30 µm of collet offset; the
     /// RCM misses, joint offsets and lead-screw scale are typical assembly and homing errors
-    /// that move the tip without changing the orbit.
+    /// that move the tip without changing the orbit. The orbit radius is a property of the
+    /// tool on the roll stage (everything after q4 is rigid), so it is the same at every pose.
     pub const DEFAULT: IrissErrors = IrissErrors {
         joint_offsets: [1.5e-3, -2.5e-3, 0.03, 0.035],
         q1_axis_offset_mm: [0.03, -0.02],
