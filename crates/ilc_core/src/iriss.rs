@@ -23,7 +23,7 @@
 
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_3};
 
-use crate::chain::{Chain, JointKind};
+use crate::chain::Chain;
 use crate::dh::{rot_x, rot_y, trans, DhConvention, DhLink};
 use crate::error::{IlcError, Result};
 use nalgebra::IsometryMatrix3;
@@ -78,7 +78,8 @@ impl IrissErrors {
     /// mostly from a bent needle (e = 200 µm, tangent tilt β ≈ 2e/L as for a circular bend) and a
     /// 0.55° tool tilt in the roll collet (≈ 190 µm at 20 mm), plus 30 µm of collet offset; the
     /// RCM misses, joint offsets and lead-screw scale are typical assembly and homing errors
-    /// that move the tip without changing the orbit.
+    /// that move the tip without changing the orbit. The orbit radius is a property of the
+    /// tool on the roll stage (everything after q4 is rigid), so it is the same at every pose.
     pub const DEFAULT: IrissErrors = IrissErrors {
         joint_offsets: [1.5e-3, -2.5e-3, 0.03, 0.035],
         q1_axis_offset_mm: [0.03, -0.02],
@@ -175,7 +176,6 @@ impl Chain {
         let [dx, dy] = e.q2_axis_offset_mm;
         links[1].before *= trans(dx, dy, 0.0);
         links[1].after = trans(-dx, -dy, 0.0) * links[1].after;
-        debug_assert_eq!(links[2].kind, JointKind::Prismatic);
         links[2].scale = e.q3_scale;
         // The tool sits on the roll stage offset and tilted from the roll axis.
         let [ox, oy] = e.q4_axis_offset_mm;
