@@ -13,4 +13,23 @@ from __future__ import annotations
 
 from ilcrot._core import __version__
 
-__all__ = ["__version__"]
+# Dynamic ILC filters (issue 5)
+from ilcrot._core import (
+    convergence_certificate,
+    fir_from_step,
+    ilc_update,
+    norm_optimal_step,
+    phase_only_filter,
+    zero_phase_lowpass,
+)
+
+__all__ = [
+    "__version__",
+    # Dynamic ILC filters (issue 5)
+    "convergence_certificate",
+    "fir_from_step",
+    "ilc_update",
+    "norm_optimal_step",
+    "phase_only_filter",
+    "zero_phase_lowpass",
+]

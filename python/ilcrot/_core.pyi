@@ -4,6 +4,13 @@
 # pyo3 exports every registered name in __all__; keep this list in step with the sections below.
 __all__ = [
     "__version__",
+    # filters and dynamic ILC
+    "convergence_certificate",
+    "fir_from_step",
+    "ilc_update",
+    "norm_optimal_step",
+    "phase_only_filter",
+    "zero_phase_lowpass",
 ]
 
 __version__: str
@@ -11,6 +18,35 @@ __version__: str
 # --- kinematics (crates/ilcrot_py/src/kinematics.rs) -------------------------------------
 
 # --- filters and dynamic ILC (crates/ilcrot_py/src/filters.rs) ---------------------------
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+def fir_from_step(g: ArrayLike, taps: int, window: str | None = None) -> NDArray[np.float64]: ...
+def phase_only_filter(e: ArrayLike, h: ArrayLike) -> NDArray[np.float64]: ...
+def zero_phase_lowpass(
+    x: ArrayLike, cutoff_hz: float, fs_hz: float, order: int = 2
+) -> NDArray[np.float64]: ...
+def ilc_update(
+    u: ArrayLike,
+    e: ArrayLike,
+    h: ArrayLike,
+    gain: float = 1.0,
+    cutoff_hz: float | None = None,
+    fs_hz: float | None = None,
+    order: int = 2,
+) -> NDArray[np.float64]: ...
+def norm_optimal_step(e: ArrayLike, h: ArrayLike, rho: float) -> NDArray[np.float64]: ...
+def convergence_certificate(
+    h: ArrayLike,
+    g_plant: ArrayLike,
+    gain: float,
+    method: str = "phase_only",
+    rho: float = 0.1,
+    cutoff_hz: float | None = None,
+    fs_hz: float = 1000.0,
+    order: int = 2,
+    n_freq: int = 2049,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]: ...
 
 # --- kinematic ILC (crates/ilcrot_py/src/kinematic_ilc.rs) -------------------------------
 

@@ -1,0 +1,623 @@
+"""The dynamic ILC: make every joint track the fast trajectory (paper, "Compensating Motor
+Dynamic" and "Dynamics Loop Implementation").
+
+Problem / algorithm / run, as IterativeLearningControl2.jl does it:
+
+- :class:`DynamicProblem` holds the ``reference`` ``q*(t)`` (n_joints, n), the servo (any
+  :class:`ilcrot.servo.JointServo`), the sampling rate and the actuator limits;
+- :class:`DynamicILCConfig` holds the algorithm: ``learning_gain``, FIR ``taps`` and ``window``,
+  the ``q_filter`` (``cutoff_hz``, ``order``), the ``method`` (``"phase_only"``, the paper, or
+  ``"norm_optimal"``, a regularised inverse), saturation awareness and the identification step;
+- :meth:`DynamicILC.run` identifies each joint from a step run, certifies convergence per
+  frequency, and iterates ``u <- Q(u + gain * F e)``, returning every iteration's command, output
+  and error.
+
+Each joint is its own SISO loop, as the paper argues (high gear reduction, little coupling).
+Beyond the paper: saturation-aware learning (:mod:`ilcrot.dynamic` detects samples where the
+reference, the command or the output meet the position or rate limits, projects the command onto
+the limits, freezes learning there and reports the trajectory as infeasible), and the
+norm-optimal update beside phase-only.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Literal, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ilcrot import _core
+from ilcrot.servo import JointServo, ServoParams
+
+__all__ = [
+    "ActuatorLimits",
+    "Certificate",
+    "ConvergenceWarning",
+    "DynamicILC",
+    "DynamicILCConfig",
+    "DynamicILCResult",
+    "DynamicProblem",
+    "Identification",
+    "InfeasibleSegment",
+    "certify",
+]
+
+Array = NDArray[np.float64]
+
+
+class ConvergenceWarning(UserWarning):
+    """The certificate found frequencies where ``|Q (1 - gain F G)| > 1``: learning may diverge."""
+
+
+@dataclass(frozen=True)
+class ActuatorLimits:
+    """What one actuator can give: position range and top speed (joint units, unit/s)."""
+
+    position_min: float
+    position_max: float
+    rate_limit: float
+
+    @classmethod
+    def of(cls, p: ServoParams) -> ActuatorLimits:
+        """The limits of a simulated servo."""
+        return cls(p.position_min, p.position_max, p.rate_limit)
+
+
+@dataclass(frozen=True)
+class Identification:
+    """The step run that identifies each joint's FIR ``h`` (paper: ``h(n) = g(n) - g(n-1)``).
+
+    The step must stay in the servo's linear range: the output's peak speed for a step ``s`` is
+    about ``s * wn * 0.5`` (second-order lag, zeta ~ 0.8), so the defaults (0.5 deg on yaw and
+    pitch, 0.2 mm on the insertion, 5 deg on the roll) stay below a tenth of the rate limits and
+    far inside the position limits; :meth:`DynamicILC.identify` checks this on the measured run.
+
+    Parameters
+    ----------
+    step : tuple of float or None
+        Step height per joint in joint units (rad / mm); None: the defaults above (4 joints) or
+        1 % of each joint's position range.
+    settle_s : float
+        Rest before the step, s (the baseline is averaged over it).
+    duration_s : float
+        Recording after the step, s (must cover ``taps``).
+    repeats : int
+        Step runs averaged (non-repeatable noise drops as ``1/sqrt(repeats)``).
+    """
+
+    step: tuple[float, ...] | None = None
+    settle_s: float = 0.2
+    duration_s: float = 1.5
+    repeats: int = 4
+
+
+@dataclass(frozen=True)
+class DynamicILCConfig:
+    """The algorithm of the dynamic ILC, with documented defaults.
+
+    Parameters
+    ----------
+    learning_gain : float
+        ``gain`` in ``u <- Q(u + gain F e)`` (1.0: the paper).
+    taps : int
+        FIR length of the identified ``h`` (1000 samples = 1 s at 1 kHz: covers delay and
+        settling of every default joint).
+    window : {"blackmanharris", None}
+        Taper of the FIR tail (paper: Blackman-Harris).
+    cutoff_hz : float or None
+        Q filter cutoff, Hz (None: no Q). 20 Hz passes the trajectory's harmonics (<= 3 Hz)
+        untouched and keeps the learned noise down.
+    order : int
+        Butterworth order of Q (applied forward and backward).
+    method : {"phase_only", "norm_optimal"}
+        ``F = H(z^-1)`` (the paper) or ``(H^T H + rho I)^-1 H^T`` (regularised inverse).
+    rho : float
+        Weight of ``||u_{j+1} - u_j||^2`` against ``||e_{j+1}||^2`` for ``"norm_optimal"``
+        (dimensionless, the plant's DC gain being 1).
+    saturation_aware : bool
+        Detect, project and freeze at the actuator limits, and report infeasible segments.
+    position_margin : float
+        Fraction of each joint's range kept free at both ends when projecting the command.
+    rate_margin : float
+        Fraction of the rate limit kept free when projecting, and the tolerance for calling
+        an output sample rate-limited.
+    identification : Identification
+        The step run.
+    n_freq : int
+        Frequencies of the certificate's grid (0 .. fs/2).
+    """
+
+    learning_gain: float = 1.0
+    taps: int = 1000
+    window: Literal["blackmanharris"] | None = "blackmanharris"
+    cutoff_hz: float | None = 20.0
+    order: int = 2
+    method: Literal["phase_only", "norm_optimal"] = "phase_only"
+    rho: float = 0.05
+    saturation_aware: bool = True
+    position_margin: float = 0.002
+    rate_margin: float = 0.03
+    identification: Identification = field(default_factory=Identification)
+    n_freq: int = 2049
+
+    def __post_init__(self) -> None:
+        if self.method not in ("phase_only", "norm_optimal"):
+            raise ValueError(
+                f"method: expected 'phase_only' or 'norm_optimal', got {self.method!r}"
+            )
+        if not math.isfinite(self.learning_gain) or self.learning_gain <= 0:
+            raise ValueError(f"learning_gain: expected a positive gain, got {self.learning_gain}")
+        if self.taps < 1:
+            raise ValueError(f"taps: expected at least 1, got {self.taps}")
+        if not (math.isfinite(self.rho) and self.rho > 0):
+            raise ValueError(f"rho: expected a positive weight, got {self.rho}")
+
+
+@dataclass(frozen=True)
+class DynamicProblem:
+    """The reference to track and the plant that tracks it.
+
+    Parameters
+    ----------
+    reference : array (n_joints, n)
+        ``q*(t)`` in rad (revolute) / mm (prismatic), sampled at ``fs_hz``.
+    servo : JointServo
+        The robot (or :class:`ilcrot.servo.SimulatedServo`).
+    fs_hz : float
+        Sampling rate, Hz.
+    limits : tuple of ActuatorLimits or None
+        Actuator limits per joint; None takes them from the servo's ``params`` if it has them.
+    names, units : tuple of str or None
+        Joint names and units (``"rad"`` / ``"mm"``); None: from the servo or ``q1..``, rad.
+    """
+
+    reference: Array
+    servo: JointServo
+    fs_hz: float = 1000.0
+    limits: tuple[ActuatorLimits, ...] | None = None
+    names: tuple[str, ...] | None = None
+    units: tuple[str, ...] | None = None
+
+    def __post_init__(self) -> None:
+        r = np.asarray(self.reference, dtype=np.float64)
+        if r.ndim == 1:
+            r = r[None, :]
+        if r.ndim != 2 or r.shape[1] < 2:
+            raise ValueError(f"reference: expected shape (n_joints, n), got {r.shape}")
+        if not np.all(np.isfinite(r)):
+            raise ValueError("reference: expected finite values, got NaN or infinity")
+        object.__setattr__(self, "reference", r)
+        if not (math.isfinite(self.fs_hz) and self.fs_hz > 0):
+            raise ValueError(f"fs_hz: expected a positive sampling rate, got {self.fs_hz}")
+        params: Sequence[ServoParams] | None = getattr(self.servo, "params", None)
+        nj = r.shape[0]
+        if self.limits is None and params is not None:
+            object.__setattr__(self, "limits", tuple(ActuatorLimits.of(p) for p in params))
+        if self.names is None:
+            names = tuple(p.name for p in params) if params else tuple(f"q{i + 1}" for i in range(nj))
+            object.__setattr__(self, "names", names)
+        if self.units is None:
+            units = tuple(p.unit for p in params) if params else ("rad",) * nj
+            object.__setattr__(self, "units", units)
+        for name in ("limits", "names", "units"):
+            v = getattr(self, name)
+            if v is not None and len(v) != nj:
+                raise ValueError(f"{name}: expected one entry per joint ({nj}), got {len(v)}")
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """Per-frequency convergence certificate of one joint (see ``ilc_core::certificate``).
+
+    ``contraction[i] = |Q(w_i)| |1 - gain L(w_i) G(w_i)|`` at ``freq_hz[i]``; learning
+    contracts the error where it is below 1. ``max_safe_gain`` is the largest gain keeping it
+    at or below 1 everywhere. ``plant`` says which model ``G`` was: ``"identified"`` (the FIR
+    from the step run) or ``"true"`` (the simulated servo's linear model).
+    """
+
+    joint: str
+    plant: str
+    gain: float
+    freq_hz: Array
+    q_gain: Array
+    contraction: Array
+    max_safe_gain: float
+
+    @property
+    def max_contraction(self) -> float:
+        """The largest contraction factor over the grid."""
+        return float(self.contraction.max())
+
+    @property
+    def converges(self) -> bool:
+        """Whether the contraction stays at or below 1 (to rounding) at every frequency."""
+        return self.max_contraction <= 1.0 + 1e-9
+
+    def divergent_band_hz(self) -> tuple[float, float] | None:
+        """The lowest and highest frequency where the contraction exceeds 1, or None."""
+        bad = self.freq_hz[self.contraction > 1.0 + 1e-9]
+        return (float(bad.min()), float(bad.max())) if bad.size else None
+
+
+def certify(
+    h_model: Array,
+    g_plant: Array,
+    gain: float,
+    *,
+    joint: str = "q",
+    plant: str = "identified",
+    method: str = "phase_only",
+    rho: float = 0.05,
+    cutoff_hz: float | None = None,
+    fs_hz: float = 1000.0,
+    order: int = 2,
+    n_freq: int = 2049,
+    warn: bool = True,
+) -> Certificate:
+    """Certificate of ``u <- Q(u + gain L e)`` with ``L`` from ``h_model`` on the plant ``g_plant``.
+
+    Warns with :class:`ConvergenceWarning` (unless ``warn=False``) where the contraction
+    exceeds 1, naming the band and the largest safe gain.
+    """
+    f, qg, c, gmax = _core.convergence_certificate(
+        np.asarray(h_model, dtype=np.float64), np.asarray(g_plant, dtype=np.float64), gain,
+        method=method, rho=rho, cutoff_hz=cutoff_hz, fs_hz=fs_hz, order=order, n_freq=n_freq,
+    )
+    cert = Certificate(joint, plant, float(gain), f, qg, c, float(gmax))
+    band = cert.divergent_band_hz()
+    if warn and band is not None:
+        warnings.warn(
+            f"{joint}: learning gain {gain} on the {plant} plant gives |Q(1 - gain F G)| up to "
+            f"{cert.max_contraction:.3f} > 1 between {band[0]:.1f} and {band[1]:.1f} Hz; "
+            f"the largest safe gain is {cert.max_safe_gain:.3f}",
+            ConvergenceWarning,
+            stacklevel=2,
+        )
+    return cert
+
+
+@dataclass(frozen=True)
+class InfeasibleSegment:
+    """A stretch of the trajectory one actuator cannot follow.
+
+    ``kind`` is ``"position"`` (the reference leaves the position range), ``"rate"`` (it asks
+    more than the top speed) or ``"output"`` (the output sat at a limit during learning).
+    ``demand`` and ``limit`` are the worst value asked and the one available (unit, or unit/s
+    for ``"rate"``); ``excess = |demand| - |limit|``; ``max_error`` the largest tracking error
+    left in the segment at the end of the run.
+    """
+
+    joint: str
+    unit: str
+    kind: str
+    start_s: float
+    end_s: float
+    demand: float
+    limit: float
+    excess: float
+    max_error: float
+
+
+@dataclass(frozen=True)
+class DynamicILCResult:
+    """Every iteration of a run: index 0 is before learning, ``k`` after ``k`` updates.
+
+    ``commands``, ``outputs``, ``errors``: (iterations + 1, n_joints, n) in joint units;
+    ``max_error``: (iterations + 1, n_joints); ``h``: (n_joints, taps) identified FIR;
+    ``certificates``: per joint, on the identified plant and (in simulation) the true one;
+    ``feasible`` False with ``infeasible`` naming where the actuators cannot follow.
+    """
+
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    method: str
+    config: DynamicILCConfig
+    commands: Array
+    outputs: Array
+    errors: Array
+    max_error: Array
+    h: Array
+    certificates: tuple[Certificate, ...]
+    converges: bool
+    feasible: bool
+    infeasible: tuple[InfeasibleSegment, ...]
+
+    def max_error_display(self) -> Array:
+        """``max_error`` in display units: deg for revolute joints, mm for prismatic ones."""
+        scale = np.array([180.0 / math.pi if u == "rad" else 1.0 for u in self.units])
+        return self.max_error * scale[None, :]
+
+
+def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
+    """Contiguous ``True`` stretches of a 1-D mask as (start, stop) index pairs."""
+    if not mask.any():
+        return []
+    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
+    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
+
+
+def _dilate(mask: NDArray[np.bool_], before: int, after: int) -> NDArray[np.bool_]:
+    out = mask.copy()
+    for a, b in _runs(mask):
+        out[max(0, a - before) : min(mask.size, b + after)] = True
+    return out
+
+
+class DynamicILC:
+    """The dynamic ILC of one problem with one algorithm (see the module docstring)."""
+
+    def __init__(self, problem: DynamicProblem, config: DynamicILCConfig | None = None) -> None:
+        self.problem = problem
+        self.config = config or DynamicILCConfig()
+        n = problem.reference.shape[1]
+        if self.config.cutoff_hz is not None and n <= 3 * (self.config.order + 1):
+            raise ValueError(
+                f"reference: expected more than {3 * (self.config.order + 1)} samples for the "
+                f"Q filter's padding, got {n}"
+            )
+        self.h: Array | None = None
+        self.delay_samples: NDArray[np.int64] | None = None
+
+    # -- identification ---------------------------------------------------------------------
+    def _steps(self) -> Array:
+        nj = self.problem.reference.shape[0]
+        ident = self.config.identification
+        if ident.step is not None:
+            if len(ident.step) != nj:
+                raise ValueError(
+                    f"identification.step: expected {nj} step heights, got {len(ident.step)}"
+                )
+            return np.asarray(ident.step, dtype=np.float64)
+        if nj == 4:
+            d = math.radians
+            return np.array([d(0.5), d(0.5), 0.2, d(5.0)])
+        lim = self.problem.limits
+        if lim is None:
+            raise ValueError("identification.step: give step heights or actuator limits")
+        return np.array([0.01 * (x.position_max - x.position_min) for x in lim])
+
+    def identify(self) -> Array:
+        """Identify each joint's FIR ``h`` (n_joints, taps) from averaged step runs.
+
+        The step starts from the reference's first sample; the response ``g`` is normalised
+        by the step height. Raises ValueError when the run leaves the linear range (output speed
+        above half the rate limit, or a position limit reached).
+        """
+        p, c = self.problem, self.config
+        ident = c.identification
+        fs = p.fs_hz
+        settle = max(1, int(round(ident.settle_s * fs)))
+        length = int(round(ident.duration_s * fs))
+        if length < c.taps:
+            raise ValueError(
+                f"identification.duration_s: expected at least taps/fs = {c.taps / fs} s, "
+                f"got {ident.duration_s}"
+            )
+        if ident.repeats < 1:
+            raise ValueError(f"identification.repeats: expected >= 1, got {ident.repeats}")
+        steps = self._steps()
+        r0 = p.reference[:, :1]
+        u = np.repeat(r0, settle + length, axis=1)
+        u[:, settle:] += steps[:, None]
+        g = np.zeros((r0.shape[0], length))
+        for _ in range(ident.repeats):
+            y = np.asarray(p.servo.run(u), dtype=np.float64)
+            base = y[:, :settle].mean(axis=1, keepdims=True)
+            g += (y[:, settle:] - base) / steps[:, None]
+            if p.limits is not None:
+                speed = np.abs(np.diff(y, axis=1)).max(axis=1) * fs
+                for j, lim in enumerate(p.limits):
+                    if speed[j] > 0.5 * lim.rate_limit or y[j].max() >= lim.position_max or (
+                        y[j].min() <= lim.position_min
+                    ):
+                        raise ValueError(
+                            f"identification.step: the step of {steps[j]:g} on {p.names[j]} "  # type: ignore[index]
+                            f"leaves the linear range (peak speed {speed[j]:.4g} of "
+                            f"{lim.rate_limit:.4g} unit/s); use a smaller step"
+                        )
+        g /= ident.repeats
+        h = np.asarray(_core.fir_from_step(g, c.taps, window=c.window))
+        # Delay estimate: first sample where the step response passes 2 % of its final value.
+        final = np.maximum(np.abs(g[:, -50:].mean(axis=1)), 1e-12)
+        self.delay_samples = np.array(
+            [int(np.argmax(np.abs(g[j]) > 0.02 * final[j])) for j in range(g.shape[0])]
+        )
+        self.h = h
+        return h
+
+    # -- certificate ------------------------------------------------------------------------
+    def certificates(self, *, warn: bool = True) -> tuple[Certificate, ...]:
+        """Certificates per joint on the identified plant and, for a simulated servo, the true
+        linear model; warns with :class:`ConvergenceWarning` where one exceeds 1."""
+        if self.h is None:
+            self.identify()
+        assert self.h is not None
+        p, c = self.problem, self.config
+        names = p.names or ()
+        true_h = None
+        if hasattr(p.servo, "impulse_response"):
+            true_h = np.asarray(p.servo.impulse_response(max(4 * c.taps, 4000)))
+        certs: list[Certificate] = []
+        kw = dict(method=c.method, rho=c.rho, cutoff_hz=c.cutoff_hz, fs_hz=p.fs_hz,
+                  order=c.order, n_freq=c.n_freq, warn=warn)
+        for j in range(self.h.shape[0]):
+            certs.append(certify(self.h[j], self.h[j], c.learning_gain, joint=names[j],
+                                 plant="identified", **kw))  # type: ignore[arg-type]
+            if true_h is not None:
+                certs.append(certify(self.h[j], true_h[j], c.learning_gain, joint=names[j],
+                                     plant="true", **kw))  # type: ignore[arg-type]
+        return tuple(certs)
+
+    # -- learning ---------------------------------------------------------------------------
+    def _update(self, u: Array, e: Array) -> Array:
+        c, fs = self.config, self.problem.fs_hz
+        assert self.h is not None
+        if c.method == "phase_only":
+            return np.asarray(_core.ilc_update(u, e, self.h, gain=c.learning_gain,
+                                               cutoff_hz=c.cutoff_hz, fs_hz=fs, order=c.order))
+        du = np.asarray(_core.norm_optimal_step(e, self.h, c.rho))
+        nxt = u + c.learning_gain * du
+        if c.cutoff_hz is not None:
+            nxt = np.asarray(_core.zero_phase_lowpass(nxt, c.cutoff_hz, fs, c.order))
+        return nxt
+
+    def _reference_infeasible(self) -> tuple[NDArray[np.bool_], list[InfeasibleSegment]]:
+        p = self.problem
+        r, fs = p.reference, p.fs_hz
+        mask = np.zeros(r.shape, dtype=bool)
+        segs: list[InfeasibleSegment] = []
+        if p.limits is None:
+            return mask, segs
+        rate = np.abs(np.gradient(r, axis=1)) * fs
+        for j, lim in enumerate(p.limits):
+            over = np.maximum(r[j] - lim.position_max, lim.position_min - r[j])
+            fast = rate[j] - lim.rate_limit
+            for kind, excess, demand, limit in (
+                ("position", over, r[j], None),
+                ("rate", fast, rate[j], lim.rate_limit),
+            ):
+                bad = excess > 0
+                mask[j] |= bad
+                for a, b in _runs(bad):
+                    k = a + int(np.argmax(excess[a:b]))
+                    lval = limit if limit is not None else (
+                        lim.position_max if r[j, k] > lim.position_max else lim.position_min
+                    )
+                    segs.append(InfeasibleSegment(
+                        p.names[j], p.units[j], kind, a / fs, b / fs,  # type: ignore[index]
+                        float(demand[k]), float(lval), float(excess[k]), math.nan,
+                    ))
+        return mask, segs
+
+    def _output_saturated(self, y: Array) -> NDArray[np.bool_]:
+        p, c = self.problem, self.config
+        mask = np.zeros(y.shape, dtype=bool)
+        if p.limits is None:
+            return mask
+        speed = np.abs(np.gradient(y, axis=1)) * p.fs_hz
+        for j, lim in enumerate(p.limits):
+            tol = c.position_margin * (lim.position_max - lim.position_min)
+            mask[j] = (y[j] >= lim.position_max - tol) | (y[j] <= lim.position_min + tol)
+            mask[j] |= speed[j] >= (1.0 - c.rate_margin) * lim.rate_limit
+        return mask
+
+    def _project(self, u: Array) -> tuple[Array, NDArray[np.bool_]]:
+        """Clip ``u`` into the position range and its increments below the rate limit."""
+        p, c = self.problem, self.config
+        assert p.limits is not None
+        out = u.copy()
+        for j, lim in enumerate(p.limits):
+            m = c.position_margin * (lim.position_max - lim.position_min)
+            out[j] = np.clip(out[j], lim.position_min + m, lim.position_max - m)
+            step = (1.0 - c.rate_margin) * lim.rate_limit / p.fs_hz
+            row = out[j].tolist()
+            for k in range(1, len(row)):
+                d = row[k] - row[k - 1]
+                if d > step:
+                    row[k] = row[k - 1] + step
+                elif d < -step:
+                    row[k] = row[k - 1] - step
+            out[j] = row
+        return out, np.abs(out - u) > 0
+
+    def run(self, iterations: int = 10, *, progress: bool = False) -> DynamicILCResult:
+        """Identify, certify, then run ``iterations`` updates.
+
+        Iteration 0 runs the reference as the command. With ``saturation_aware``, samples where
+        the reference is infeasible or the output met a limit are frozen (their error is not
+        learned and their command not changed, shifted by each joint's delay), the command is
+        projected onto the limits after every update, and the infeasible stretches are
+        reported.
+        """
+        import sys
+
+        if iterations < 0:
+            raise ValueError(f"iterations: expected >= 0, got {iterations}")
+        p, c = self.problem, self.config
+        r = p.reference
+        if self.h is None:
+            self.identify()
+        certs = self.certificates()
+        aware = c.saturation_aware and p.limits is not None
+        ref_mask, segments = self._reference_infeasible()
+        delays = self.delay_samples if self.delay_samples is not None else np.zeros(r.shape[0], int)
+        u = r.copy()
+        if aware:
+            u, _ = self._project(u)
+        commands, outputs, errors = [], [], []
+        frozen = ref_mask.copy()
+        out_frozen = np.zeros(r.shape, dtype=bool)
+        for k in range(iterations + 1):
+            y = np.asarray(p.servo.run(u), dtype=np.float64)
+            e = r - y
+            commands.append(u)
+            outputs.append(y)
+            errors.append(e)
+            if progress:
+                me = np.abs(e).max(axis=1)
+                print(f"dynamic ILC iteration {k}: max error " + ", ".join(
+                    f"{n} {v * (180 / math.pi if un == 'rad' else 1):.4g}"
+                    for n, v, un in zip(p.names or (), me, p.units or ())), file=sys.stderr)
+            if k == iterations:
+                break
+            # The trial starts at rest at the reference's first sample: hold the command there.
+            if aware:
+                sat = self._output_saturated(y)
+                out_frozen |= sat
+                frozen = ref_mask | out_frozen
+                e_learn = np.where(frozen, 0.0, e)
+                nxt = self._update(u, e_learn)
+                # Freeze the command where the output is frozen, `delay` samples earlier.
+                cmd_frozen = np.zeros_like(frozen)
+                for j in range(r.shape[0]):
+                    d = int(delays[j])
+                    shifted = np.roll(frozen[j], -d)
+                    if d > 0:
+                        shifted[-d:] = frozen[j, -1]
+                    cmd_frozen[j] = _dilate(shifted, 5, 5)
+                nxt = np.where(cmd_frozen, u, nxt)
+                nxt[:, 0] = r[:, 0]
+                u, _ = self._project(nxt)
+            else:
+                u = self._update(u, e)
+                u[:, 0] = r[:, 0]
+        E = np.stack(errors)
+        if aware:
+            for j in range(r.shape[0]):
+                extra = out_frozen[j] & ~_dilate(ref_mask[j], 200, 200)
+                for a, b in _runs(extra):
+                    if b - a < 3:
+                        continue
+                    lim = p.limits[j]  # type: ignore[index]
+                    segments.append(InfeasibleSegment(
+                        p.names[j], p.units[j], "output", a / p.fs_hz, b / p.fs_hz,  # type: ignore[index]
+                        float(np.abs(outputs[-1][j, a:b]).max()), float(lim.position_max),
+                        float(np.abs(E[-1, j, a:b]).max()), float(np.abs(E[-1, j, a:b]).max()),
+                    ))
+        final = E[-1]
+        segments = [
+            InfeasibleSegment(s.joint, s.unit, s.kind, s.start_s, s.end_s, s.demand, s.limit,
+                              s.excess, float(np.abs(final[p.names.index(s.joint),  # type: ignore[union-attr]
+                                      int(s.start_s * p.fs_hz):max(int(s.end_s * p.fs_hz), int(s.start_s * p.fs_hz) + 1)]).max()))
+            for s in segments
+        ]
+        assert self.h is not None
+        return DynamicILCResult(
+            names=tuple(p.names or ()), units=tuple(p.units or ()), method=c.method, config=c,
+            commands=np.stack(commands), outputs=np.stack(outputs), errors=E,
+            max_error=np.abs(E).max(axis=2), h=self.h, certificates=certs,
+            converges=all(ce.converges for ce in certs), feasible=not segments,
+            infeasible=tuple(segments),
+        )
+
+    def noise_floor(self, command: Array, repeats: int = 2) -> Array:
+        """Non-repeatable noise floor per joint: ``max |y_a - y_b| / sqrt(2)`` over pairs of
+        runs of the same ``command`` (what a lab can measure on its robot too)."""
+        if repeats < 2:
+            raise ValueError(f"repeats: expected >= 2, got {repeats}")
+        ys = [np.asarray(self.problem.servo.run(command)) for _ in range(repeats)]
+        diffs = [np.abs(ys[i] - ys[i + 1]).max(axis=1) / math.sqrt(2) for i in range(repeats - 1)]
+        return np.mean(diffs, axis=0)
