@@ -346,6 +346,10 @@ def _dilate(mask: NDArray[np.bool_], before: int, after: int) -> NDArray[np.bool
     return out
 
 
+def _dilate_rows(mask: NDArray[np.bool_], by: int) -> NDArray[np.bool_]:
+    return np.stack([_dilate(row, by, by) for row in mask])
+
+
 class DynamicILC:
     """The dynamic ILC of one problem with one algorithm (see the module docstring)."""
 
@@ -480,7 +484,10 @@ class DynamicILC:
                 ("rate", fast, rate[j], lim.rate_limit),
             ):
                 bad = excess > 0
-                mask[j] |= bad
+                if kind == "position":
+                    # Unreachable positions cannot be learned; a too-fast stretch is reported
+                    # and frozen only where the output is seen at the rate limit.
+                    mask[j] |= bad
                 for a, b in _runs(bad):
                     k = a + int(np.argmax(excess[a:b]))
                     lval = limit if limit is not None else (
@@ -491,6 +498,17 @@ class DynamicILC:
                         float(demand[k]), float(lval), float(excess[k]), math.nan,
                     ))
         return mask, segs
+
+    def _feasible_reference(self) -> Array:
+        """The reference clipped into each joint's position range (less the margin)."""
+        p, c = self.problem, self.config
+        out = p.reference.copy()
+        if p.limits is None:
+            return out
+        for j, lim in enumerate(p.limits):
+            m = c.position_margin * (lim.position_max - lim.position_min)
+            out[j] = np.clip(out[j], lim.position_min + m, lim.position_max - m)
+        return out
 
     def _output_saturated(self, y: Array) -> NDArray[np.bool_]:
         p, c = self.problem, self.config
@@ -545,10 +563,10 @@ class DynamicILC:
         ref_mask, segments = self._reference_infeasible()
         delays = self.delay_samples if self.delay_samples is not None else np.zeros(r.shape[0], int)
         u = r.copy()
+        r_feasible = self._feasible_reference()
         if aware:
             u, _ = self._project(u)
         commands, outputs, errors = [], [], []
-        frozen = ref_mask.copy()
         out_frozen = np.zeros(r.shape, dtype=bool)
         for k in range(iterations + 1):
             y = np.asarray(p.servo.run(u), dtype=np.float64)
@@ -565,20 +583,11 @@ class DynamicILC:
                 break
             # The trial starts at rest at the reference's first sample: hold the command there.
             if aware:
-                sat = self._output_saturated(y)
-                out_frozen |= sat
-                frozen = ref_mask | out_frozen
-                e_learn = np.where(frozen, 0.0, e)
-                nxt = self._update(u, e_learn)
-                # Freeze the command where the output is frozen, `delay` samples earlier.
-                cmd_frozen = np.zeros_like(frozen)
-                for j in range(r.shape[0]):
-                    d = int(delays[j])
-                    shifted = np.roll(frozen[j], -d)
-                    if d > 0:
-                        shifted[-d:] = frozen[j, -1]
-                    cmd_frozen[j] = _dilate(shifted, 5, 5)
-                nxt = np.where(cmd_frozen, u, nxt)
+                out_frozen |= self._output_saturated(y)
+                # Learn towards the nearest reachable reference: inside a stretch the joint
+                # cannot reach, the target is the limit itself, so the command is driven to the
+                # limit in time but never wound up past it (the projection below keeps it there).
+                nxt = self._update(u, r_feasible - y)
                 nxt[:, 0] = r[:, 0]
                 u, _ = self._project(nxt)
             else:

@@ -1,10 +1,11 @@
 """Simulated joint servos of the IRISS robot, and the ``JointServo`` hardware seam.
 
 Each joint is a position-controlled actuator sampled at ``fs_hz`` (1 kHz): the command is
-delayed (bus and trajectory-buffer latency), clipped to the joint's position limits, followed by
-a second-order lag (the closed position loop, natural frequency ``natural_freq_hz``, damping
+delayed (bus and trajectory-buffer latency) and followed by a second-order lag (the closed position loop, natural frequency ``natural_freq_hz``, damping
 ``damping``, discretised exactly with a zero-order hold), whose position increments are limited
-to ``rate_limit`` (the motor's top speed); the encoder adds seeded Gaussian noise and quantises to
+to ``rate_limit`` (the motor's top speed); the joint stops at its position limits while the
+drive's state winds up beyond them (so a command past a limit delays the way back); the encoder
+adds seeded Gaussian noise and quantises to
 ``encoder_resolution``.
 
 Default parameters and why (see :func:`iriss_servos`): the paper reports that the fast
@@ -68,7 +69,7 @@ class ServoParams:
     rate_limit : float
         Top speed, unit/s: position increments are clipped to ``rate_limit / fs``.
     position_min, position_max : float
-        Position limits, unit: the setpoint and the output are clipped to them.
+        Position limits, unit: the output stops there; the drive's state winds up beyond them.
     encoder_resolution : float
         Encoder quantum, unit (0 disables quantisation).
     noise_std : float
@@ -231,9 +232,6 @@ class SimulatedServo:
         s[:d] = x0
         s[d:] = u[: n - d] if d < n else []
         lo, hi = p.position_min, p.position_max
-        if nonlinear:
-            s = np.clip(s, lo, hi)
-            x0 = min(max(x0, lo), hi)
         (a11, a12), (a21, a22) = self._lags[j][0].tolist()
         b1, b2 = self._lags[j][1].tolist()
         step_max = p.rate_limit / self.fs_hz
@@ -252,9 +250,9 @@ class SimulatedServo:
                 elif dp < -step_max:
                     npos = pos - step_max
                     nvel = max(nvel, -vmax)
-                if npos > hi:
-                    npos, nvel = hi, 0.0
-                elif npos < lo:
-                    npos, nvel = lo, 0.0
             pos, vel = npos, nvel
-        return np.asarray(out)
+        y = np.asarray(out)
+        # The joint stops at its limits while the drive's state keeps following the command
+        # beyond them (it winds up against the stop, as a position loop with integral action
+        # does): leaving a limit is delayed by how far the command went past it.
+        return np.clip(y, lo, hi) if nonlinear else y
