@@ -1,0 +1,79 @@
+"""``ilcrot dynamic``: the dynamic ILC on the simulated IRISS servos and the paper's fast
+trajectory; JSON ``{"joints": [{"name", "unit", "max_error": [...]}, ...], ...}`` with index 0
+before learning and ``k`` after ``k`` updates (deg for q1, q2, q4; mm for q3)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import Any
+
+HELP = "dynamic ILC: make every joint track the fast trajectory (simulated servos)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Register the command's options."""
+    parser.add_argument("--seed", type=int, default=0, help="noise seed of the servos (default 0)")
+    parser.add_argument("--json", metavar="FILE", help="write the JSON here (default: stdout)")
+    parser.add_argument("--iterations", type=int, default=10, help="ILC updates (default 10)")
+    parser.add_argument("--method", choices=("phase_only", "norm_optimal"), default="phase_only",
+                        help="learning filter: the paper's phase-only inversion or norm-optimal")
+    parser.add_argument("--gain", type=float, default=1.0, help="learning gain (default 1)")
+    parser.add_argument("--no-saturation-aware", action="store_true",
+                        help="learn as the paper does, without projecting onto the limits")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the loop and write the JSON; progress goes to stderr."""
+    import numpy as np
+
+    from ilcrot.dynamic import DynamicILC, DynamicILCConfig, DynamicProblem
+    from ilcrot.fast_trajectory import paper_trajectory
+    from ilcrot.servo import SimulatedServo
+
+    if args.iterations < 0:
+        raise ValueError(f"--iterations: expected >= 0, got {args.iterations}")
+    config = DynamicILCConfig(method=args.method, learning_gain=args.gain,
+                              saturation_aware=not args.no_saturation_aware)
+    servo = SimulatedServo(seed=args.seed)
+    ilc = DynamicILC(DynamicProblem(paper_trajectory(), servo), config)
+    print("dynamic ILC: identifying each joint from a step run", file=sys.stderr)
+    res = ilc.run(args.iterations, progress=True)
+    shown = res.max_error_display()
+    scale = np.array([180.0 / math.pi if u == "rad" else 1.0 for u in res.units])
+    floor = ilc.noise_floor(res.commands[-1]) * scale
+    out: dict[str, Any] = {
+        "joints": [
+            {"name": n, "unit": "deg" if u == "rad" else "mm",
+             "max_error": [float(v) for v in shown[:, j]],
+             "noise_floor": float(floor[j])}
+            for j, (n, u) in enumerate(zip(res.names, res.units))
+        ],
+        "method": res.method,
+        "learning_gain": config.learning_gain,
+        "taps": config.taps,
+        "window": config.window,
+        "q_filter": {"cutoff_hz": config.cutoff_hz, "order": config.order},
+        "saturation_aware": config.saturation_aware,
+        "seed": args.seed,
+        "fs_hz": ilc.problem.fs_hz,
+        "n_samples": int(ilc.problem.reference.shape[1]),
+        "certificate": [
+            {"joint": c.joint, "plant": c.plant, "max_contraction": c.max_contraction,
+             "max_safe_gain": c.max_safe_gain, "converges": c.converges}
+            for c in res.certificates
+        ],
+        "converges": res.converges,
+        "feasible": res.feasible,
+        "infeasible": [s.__dict__ for s in res.infeasible],
+    }
+    text = json.dumps(out, indent=2)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+        print(f"dynamic ILC: wrote {args.json}", file=sys.stderr)
+    else:
+        print(text)
+    return 0
