@@ -43,10 +43,11 @@ pub fn fast_len(n: usize) -> usize {
 /// Whether the FFT is expected to be cheaper than the direct sum for these sizes.
 pub fn fft_is_cheaper(n: usize, taps: usize) -> bool {
     let direct = (n as f64) * (taps.min(n) as f64);
-    let l = fast_len(n + taps - 1) as f64;
-    // Two complex transforms of length L (~5 L log2 L flops each) against one multiply-add per
-    // tap and sample, which vectorises well: the factor 2 was tuned on the criterion bench.
-    let fft = 2.0 * 5.0 * l * l.log2() / 2.0;
+    // Overlap-save: per output sample about two transforms' worth of 5·log2(L) flops, shared
+    // by two blocks, against one multiply-add per tap and sample (which vectorises well).
+    let block = ((8 * taps).max(4096).next_power_of_two()).min(fast_len(n + taps - 1)) as f64;
+    let per_sample = 5.0 * block.log2() * block / (block - taps as f64 + 1.0);
+    let fft = n as f64 * per_sample;
     taps > 32 && fft < direct
 }
 
@@ -85,6 +86,13 @@ fn direct(e: &[f64], h: &[f64]) -> Vec<f64> {
 }
 
 /// A reusable FFT correlator for signals of length `n` and filters of `taps` taps.
+///
+/// Overlap-save in blocks of `L` (a power of two, at least `8·taps` and 4096, or one block of
+/// `fast_len(n + taps − 1)` for short signals): each block of `L` error samples yields
+/// `L − taps + 1` outputs without circular wrap. Two real blocks share one complex transform
+/// (`x = a + j·b`; the filter is real, so the result is `f_a + j·f_b`), and the filter's spectrum
+/// is computed once. Blocks of 8192 stay in cache, which matters more than the operation count
+/// at 10⁶ samples.
 pub struct Correlator {
     n: usize,
     taps: usize,
@@ -94,9 +102,12 @@ pub struct Correlator {
 }
 
 impl Correlator {
-    /// Plans the transforms of length `fast_len(n + taps − 1)`.
+    /// Plans the transforms for signals of `n` samples and `taps` taps.
     pub fn new(n: usize, taps: usize) -> Self {
-        let len = fast_len(n + taps.max(1) - 1);
+        let taps = taps.max(1);
+        let block = (8 * taps).max(4096).next_power_of_two();
+        let whole = fast_len(n + taps - 1);
+        let len = if whole <= block { whole } else { block };
         let mut planner = FftPlanner::new();
         Correlator {
             n,
@@ -107,41 +118,50 @@ impl Correlator {
         }
     }
 
-    /// `f[k] = Σ_n h[n]·e[k+n]` by FFT. Both real signals share one complex transform
-    /// (`z = e/‖e‖ + j·h/‖h‖`, normalised so neither drowns the other in rounding), the spectra
-    /// are separated by conjugate symmetry, multiplied as `E·conj(H)` and transformed back.
+    /// `f[k] = Σ_n h[n]·e[k+n]` (`e = 0` past its end) by FFT, `E·conj(H)` per block.
     pub fn correlate(&self, e: &[f64], h: &[f64]) -> Vec<f64> {
         debug_assert_eq!(e.len(), self.n);
         debug_assert_eq!(h.len(), self.taps);
-        let scale = |s: &[f64]| {
-            let m = s.iter().fold(0.0f64, |acc, v| acc.max(v.abs()));
-            if m > 0.0 {
-                m
-            } else {
-                1.0
-            }
-        };
-        let (se, sh) = (scale(e), scale(h));
         let l = self.len;
-        let mut z = vec![Complex64::new(0.0, 0.0); l];
-        for (zk, ek) in z.iter_mut().zip(e) {
-            zk.re = ek / se;
+        let valid = l - self.taps + 1;
+        let norm = 1.0 / l as f64;
+        // conj(H)/L, once.
+        let mut hs = vec![Complex64::new(0.0, 0.0); l];
+        for (z, v) in hs.iter_mut().zip(h) {
+            z.re = *v;
         }
-        for (zk, hk) in z.iter_mut().zip(h) {
-            zk.im = hk / sh;
+        self.fwd.process(&mut hs);
+        for z in hs.iter_mut() {
+            *z = z.conj() * norm;
         }
-        self.fwd.process(&mut z);
-        let mut p = vec![Complex64::new(0.0, 0.0); l];
-        for k in 0..l {
-            let zk = z[k];
-            let zm = z[(l - k) % l].conj();
-            let ek = (zk + zm) * 0.5;
-            let hk = (zk - zm) * Complex64::new(0.0, -0.5);
-            p[k] = ek * hk.conj();
+        let n = self.n;
+        let mut out = vec![0.0; n];
+        let mut buf = vec![Complex64::new(0.0, 0.0); l];
+        let mut scratch = vec![Complex64::new(0.0, 0.0); self.fwd.get_inplace_scratch_len()];
+        let mut start = 0;
+        while start < n {
+            let second = start + valid;
+            for (i, z) in buf.iter_mut().enumerate() {
+                let re = e.get(start + i).copied().unwrap_or(0.0);
+                let im = e.get(second + i).copied().unwrap_or(0.0);
+                *z = Complex64::new(re, im);
+            }
+            self.fwd.process_with_scratch(&mut buf, &mut scratch);
+            for (z, hk) in buf.iter_mut().zip(&hs) {
+                *z *= hk;
+            }
+            self.inv.process_with_scratch(&mut buf, &mut scratch);
+            for (i, z) in buf.iter().take(valid).enumerate() {
+                if let Some(o) = out.get_mut(start + i) {
+                    *o = z.re;
+                }
+                if let Some(o) = out.get_mut(second + i) {
+                    *o = z.im;
+                }
+            }
+            start += 2 * valid;
         }
-        self.inv.process(&mut p);
-        let norm = se * sh / l as f64;
-        p[..self.n].iter().map(|c| c.re * norm).collect()
+        out
     }
 }
 
