@@ -308,7 +308,9 @@ class DynamicILCResult:
     ``commands``, ``outputs``, ``errors``: (iterations + 1, n_joints, n) in joint units;
     ``max_error``: (iterations + 1, n_joints); ``h``: (n_joints, taps) identified FIR;
     ``certificates``: per joint, on the identified plant and (in simulation) the true one;
-    ``feasible`` False with ``infeasible`` naming where the actuators cannot follow.
+    ``feasible`` False with ``infeasible`` naming where the actuators cannot follow;
+    ``max_error_reachable``: like ``max_error`` over the samples whose reference is inside the
+    position limits (where learning can still act).
     """
 
     names: tuple[str, ...]
@@ -324,11 +326,16 @@ class DynamicILCResult:
     converges: bool
     feasible: bool
     infeasible: tuple[InfeasibleSegment, ...]
+    max_error_reachable: Array
 
-    def max_error_display(self) -> Array:
-        """``max_error`` in display units: deg for revolute joints, mm for prismatic ones."""
+    def max_error_display(self, reachable_only: bool = False) -> Array:
+        """``max_error`` (or, with ``reachable_only``, the max over samples where the reference
+        is inside the position limits) in display units: deg for revolute joints, mm for
+        prismatic ones."""
         scale = np.array([180.0 / math.pi if u == "rad" else 1.0 for u in self.units])
-        return self.max_error * scale[None, :]
+        m = self.max_error_reachable if reachable_only else self.max_error
+        return m * scale[None, :]
+
 
 
 def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
@@ -620,6 +627,9 @@ class DynamicILC:
             max_error=np.abs(E).max(axis=2), h=self.h, certificates=certs,
             converges=all(ce.converges for ce in certs), feasible=not segments,
             infeasible=tuple(segments),
+            max_error_reachable=np.stack(
+                [np.abs(E[:, j][:, ~ref_mask[j]]).max(axis=1) if (~ref_mask[j]).any()
+                 else np.zeros(E.shape[0]) for j in range(r.shape[0])], axis=1),
         )
 
     def noise_floor(self, command: Array, repeats: int = 2) -> Array:

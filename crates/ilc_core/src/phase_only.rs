@@ -205,10 +205,10 @@ mod tests {
             let l = fast_len(n);
             assert!(l >= n);
             let mut v = l;
-            while v % 2 == 0 {
+            while v.is_multiple_of(2) {
                 v /= 2;
             }
-            while v % 3 == 0 {
+            while v.is_multiple_of(3) {
                 v /= 3;
             }
             assert_eq!(v, 1, "{l}");

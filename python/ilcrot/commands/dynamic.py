@@ -5,6 +5,7 @@ before learning and ``k`` after ``k`` updates (deg for q1, q2, q4; mm for q3).""
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -23,6 +24,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--gain", type=float, default=1.0, help="learning gain (default 1)")
     parser.add_argument("--no-saturation-aware", action="store_true",
                         help="learn as the paper does, without projecting onto the limits")
+    parser.add_argument("--roll-limit-deg", type=float, default=None, metavar="DEG",
+                        help="narrow q4's position limits to +/-DEG (e.g. 95: the +/-100 deg "
+                             "roll becomes infeasible)")
+
+
+def _segment(s: Any) -> dict[str, Any]:
+    """An infeasible segment in display units (deg, deg/s for revolute joints)."""
+    k = 180.0 / math.pi if s.unit == "rad" else 1.0
+    unit = "deg" if s.unit == "rad" else "mm"
+    return {"joint": s.joint, "kind": s.kind, "start_s": s.start_s, "end_s": s.end_s,
+            "unit": unit + ("/s" if s.kind == "rate" else ""), "demand": s.demand * k,
+            "limit": s.limit * k, "excess": s.excess * k, "max_error": s.max_error * k}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -31,23 +44,31 @@ def run(args: argparse.Namespace) -> int:
 
     from ilcrot.dynamic import DynamicILC, DynamicILCConfig, DynamicProblem
     from ilcrot.fast_trajectory import paper_trajectory
-    from ilcrot.servo import SimulatedServo
+    from ilcrot.servo import SimulatedServo, iriss_servos
 
     if args.iterations < 0:
         raise ValueError(f"--iterations: expected >= 0, got {args.iterations}")
     config = DynamicILCConfig(method=args.method, learning_gain=args.gain,
                               saturation_aware=not args.no_saturation_aware)
-    servo = SimulatedServo(seed=args.seed)
+    params = iriss_servos()
+    if args.roll_limit_deg is not None:
+        if not args.roll_limit_deg > 0:
+            raise ValueError(f"--roll-limit-deg: expected a positive angle, got {args.roll_limit_deg}")
+        lim = math.radians(args.roll_limit_deg)
+        params = (*params[:3], dataclasses.replace(params[3], position_min=-lim, position_max=lim))
+    servo = SimulatedServo(params, seed=args.seed)
     ilc = DynamicILC(DynamicProblem(paper_trajectory(), servo), config)
     print("dynamic ILC: identifying each joint from a step run", file=sys.stderr)
     res = ilc.run(args.iterations, progress=True)
     shown = res.max_error_display()
+    reachable = res.max_error_display(reachable_only=True)
     scale = np.array([180.0 / math.pi if u == "rad" else 1.0 for u in res.units])
     floor = ilc.noise_floor(res.commands[-1]) * scale
     out: dict[str, Any] = {
         "joints": [
             {"name": n, "unit": "deg" if u == "rad" else "mm",
              "max_error": [float(v) for v in shown[:, j]],
+             "max_error_reachable": [float(v) for v in reachable[:, j]],
              "noise_floor": float(floor[j])}
             for j, (n, u) in enumerate(zip(res.names, res.units))
         ],
@@ -67,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
         ],
         "converges": res.converges,
         "feasible": res.feasible,
-        "infeasible": [s.__dict__ for s in res.infeasible],
+        "infeasible": [_segment(s) for s in res.infeasible],
     }
     text = json.dumps(out, indent=2)
     if args.json:
