@@ -70,6 +70,7 @@ def test_saturation_aware_learning_stays_bounded_where_the_plain_update_grows() 
                          DynamicILCConfig(saturation_aware=aware))
         res = ilc.run(10)
         errs[aware] = np.degrees(np.abs(res.errors[:, 3][:, outside]).max(axis=1))
+        np.testing.assert_allclose(np.degrees(res.max_error_reachable[:, 3]), errs[aware])
         if aware:
             report = res
     assert errs[False][10] > 1.5 * errs[False][2]  # over-correction: the error grows
