@@ -14,6 +14,16 @@ from __future__ import annotations
 from ilcrot._core import __version__
 from ilcrot.robot import IRISS_HOME, IRISS_TIP_DISTANCE_MM, IrissErrors, Robot
 
+# Dynamic ILC filters (issue 5)
+from ilcrot._core import (
+    convergence_certificate,
+    fir_from_step,
+    ilc_update,
+    norm_optimal_step,
+    phase_only_filter,
+    zero_phase_lowpass,
+)
+
 __all__ = [
     "__version__",
     # kinematics (issue 2)
@@ -21,4 +31,11 @@ __all__ = [
     "IRISS_TIP_DISTANCE_MM",
     "IrissErrors",
     "Robot",
+    # Dynamic ILC filters (issue 5)
+    "convergence_certificate",
+    "fir_from_step",
+    "ilc_update",
+    "norm_optimal_step",
+    "phase_only_filter",
+    "zero_phase_lowpass",
 ]
