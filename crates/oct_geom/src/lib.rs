@@ -6,8 +6,39 @@
 //!
 //! Units: micrometres. Volumes are indexed (x, y, z) with z the depth; voxel (i, j, k) sits at
 //! (i*dx, j*dy, k*dz) µm. This crate knows nothing of Python; `crates/ilcrot_py` binds it.
+//!
+//! ```
+//! use oct_geom::{forward::{simulate, ScanModel}, needle::Needle, tip::{extract_tip, TipOptions}};
+//! use oct_geom::volume::VolumeView;
+//! let e = 25f64.to_radians();
+//! let needle = Needle { tip_um: [300.0, 250.0, 500.0], axis: [e.cos(), 0.0, e.sin()],
+//!     radius_um: 100.0, bevel_deg: 90.0, bevel_roll_deg: 0.0, shaft_length_um: 5000.0 };
+//! let model = ScanModel::new([64, 64, 256], [8.0, 8.0, 4.0], 1);
+//! let vol = simulate(&needle, &model).unwrap();
+//! let view = VolumeView::c_order(&vol, model.shape, model.voxel_um).unwrap();
+//! let tip = extract_tip(&view, &TipOptions::default()).unwrap();
+//! assert!((tip.tip_um[0] - 300.0).abs() < 10.0 && (tip.tip_um[2] - 500.0).abs() < 10.0);
+//! ```
 #![warn(missing_docs)]
 
+pub mod cylinder;
 pub mod error;
+pub mod forward;
+pub mod needle;
+pub mod pca;
+pub mod register;
+pub mod segment;
+pub mod speckle;
+pub mod threshold;
+pub mod tip;
+pub mod tissue;
+pub mod volume;
 
+pub use cylinder::{fit_cylinder, Cylinder, FitOptions};
 pub use error::OctError;
+pub use forward::{simulate, ScanModel};
+pub use needle::Needle;
+pub use pca::{pca, Pca};
+pub use register::{register, register_oct_to_robot, Rigid};
+pub use tip::{extract_tip, TipOptions, TipResult};
+pub use volume::VolumeView;

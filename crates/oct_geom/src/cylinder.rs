@@ -1,0 +1,239 @@
+//! Robust least-squares cylinder fit, built for the partial arcs that OCT sees.
+//!
+//! Only the top (at most 180°) of a needle's shaft faces the beam, so an algebraic fit is
+//! biased and RANSAC on three points (pyransac3d) is unstable. Here the geometric residual of
+//! point p to the cylinder (point c, unit axis a, radius R) is
+//!
+//! `r(p) = |(p - c) - ((p - c) . a) a| - R`                                        (1)
+//!
+//! minimised by iteratively reweighted Gauss-Newton over the five free parameters (two axis
+//! tilts, two offsets of c normal to a, R) with Tukey's biweight on a MAD scale, so that
+//! outliers get zero weight. Starting points: each principal axis of the cloud (the PCA of the
+//! paper), with a least-median circle in the plane normal to it; the start with the smallest
+//! median residual wins. An optional radius prior (mean, sigma) adds `(R - R0)^2 / sigma^2`.
+
+use crate::error::{OctError, Result};
+use crate::pca::{check_points, fix_sign, pca};
+use crate::speckle::{mix, open_unit, Stream};
+use nalgebra::{Matrix5, Vector3, Vector5};
+
+/// Tukey's biweight constant (95 % efficiency under Gaussian noise), in MAD-scale units.
+const TUKEY_C: f64 = 4.685;
+/// A point is an inlier when its residual is within this many robust scales.
+pub const INLIER_SCALES: f64 = 3.0;
+const ITERATIONS: usize = 60;
+const CIRCLE_TRIALS: u64 = 96;
+
+/// Options of [`fit_cylinder`].
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct FitOptions {
+    /// Prior on the radius: (mean, standard deviation), the points' unit.
+    pub radius_prior: Option<(f64, f64)>,
+    /// A known approximate axis to start from (tried first, besides the principal axes).
+    pub axis_hint: Option<[f64; 3]>,
+}
+
+/// A fitted cylinder.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cylinder {
+    /// The axis point nearest the inliers' centroid.
+    pub point: Vector3<f64>,
+    /// Unit axis, sign fixed so that its largest-magnitude component is positive.
+    pub axis: Vector3<f64>,
+    /// Radius (the points' unit).
+    pub radius: f64,
+    /// RMS of the inliers' residuals (1).
+    pub rms: f64,
+    /// Robust scale of the residuals (1.4826 MAD).
+    pub scale: f64,
+    /// Per point: within [`INLIER_SCALES`] robust scales of the surface.
+    pub inliers: Vec<bool>,
+    /// Angular coverage of the inliers about the axis (degrees, 360 minus the largest gap).
+    pub arc_deg: f64,
+}
+
+struct State {
+    c: Vector3<f64>,
+    a: Vector3<f64>,
+    r: f64,
+}
+
+/// Two unit vectors completing `a` to an orthonormal frame.
+fn frame(a: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if a.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let e1 = a.cross(&helper).normalize();
+    (e1, a.cross(&e1))
+}
+
+#[inline]
+fn residual(p: &Vector3<f64>, s: &State) -> f64 {
+    let d = p - s.c;
+    (d - s.a * d.dot(&s.a)).norm() - s.r
+}
+
+fn median_abs(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.iter_mut().for_each(|x| *x = x.abs());
+    let m = v.len() / 2;
+    *v.select_nth_unstable_by(m, f64::total_cmp).1
+}
+
+/// Least-median circle in the plane normal to `a`: the best of seeded three-point circles.
+fn circle_start(pts: &[Vector3<f64>], a: Vector3<f64>, centroid: Vector3<f64>) -> Option<State> {
+    let (e1, e2) = frame(&a);
+    let uv: Vec<(f64, f64)> = pts.iter().map(|p| ((p - centroid).dot(&e1), (p - centroid).dot(&e2))).collect();
+    let n = uv.len() as u64;
+    let probe: Vec<usize> = (0..uv.len()).step_by((uv.len() / 400).max(1)).collect();
+    let mut best: Option<(f64, f64, f64, f64)> = None;
+    let mut res = Vec::with_capacity(probe.len());
+    for t in 0..CIRCLE_TRIALS {
+        let pick = |k: u64| (open_unit(mix(t, Stream::Surface, k)) * n as f64) as usize;
+        let (p, q, r) = (uv[pick(3 * t) % uv.len()], uv[pick(3 * t + 1) % uv.len()], uv[pick(3 * t + 2) % uv.len()]);
+        let det = 2.0 * (p.0 * (q.1 - r.1) + q.0 * (r.1 - p.1) + r.0 * (p.1 - q.1));
+        if det.abs() < 1e-12 {
+            continue;
+        }
+        let (sp, sq, sr) = (p.0 * p.0 + p.1 * p.1, q.0 * q.0 + q.1 * q.1, r.0 * r.0 + r.1 * r.1);
+        let cx = (sp * (q.1 - r.1) + sq * (r.1 - p.1) + sr * (p.1 - q.1)) / det;
+        let cy = (sp * (r.0 - q.0) + sq * (p.0 - r.0) + sr * (q.0 - p.0)) / det;
+        let rad = ((p.0 - cx).powi(2) + (p.1 - cy).powi(2)).sqrt();
+        res.clear();
+        res.extend(probe.iter().map(|&k| ((uv[k].0 - cx).powi(2) + (uv[k].1 - cy).powi(2)).sqrt() - rad));
+        let score = median_abs(&mut res);
+        if best.is_none_or(|b| score < b.0) {
+            best = Some((score, cx, cy, rad));
+        }
+    }
+    best.map(|(_, cx, cy, r)| State { c: centroid + e1 * cx + e2 * cy, a, r })
+}
+
+/// Iteratively reweighted Gauss-Newton on (1) from `s`; returns the final robust scale.
+fn refine(pts: &[Vector3<f64>], s: &mut State, prior: Option<(f64, f64)>) -> f64 {
+    let mut res = vec![0.0; pts.len()];
+    let mut scale = f64::INFINITY;
+    let extent = pts.iter().map(|p| (p - s.c).norm()).fold(0.0, f64::max).max(1e-300);
+    for _ in 0..ITERATIONS {
+        for (r, p) in res.iter_mut().zip(pts) {
+            *r = residual(p, s);
+        }
+        let mut tmp = res.clone();
+        scale = (1.4826 * median_abs(&mut tmp)).max(1e-12 * extent);
+        let cut = TUKEY_C * scale;
+        let (e1, e2) = frame(&s.a);
+        let mut jtj = Matrix5::<f64>::zeros();
+        let mut jtr = Vector5::<f64>::zeros();
+        for (p, &r) in pts.iter().zip(&res) {
+            if r.abs() >= cut {
+                continue;
+            }
+            let w = (1.0 - (r / cut).powi(2)).powi(2);
+            let d = p - s.c;
+            let along = d.dot(&s.a);
+            let perp = d - s.a * along;
+            let rho = perp.norm().max(1e-300);
+            let nrm = perp / rho;
+            let j = Vector5::new(-along * nrm.dot(&e1), -along * nrm.dot(&e2), -nrm.dot(&e1), -nrm.dot(&e2), -1.0);
+            jtj += j * j.transpose() * w;
+            jtr += j * (w * r);
+        }
+        if let Some((r0, sigma)) = prior {
+            let k = (scale / sigma).powi(2);
+            jtj[(4, 4)] += k;
+            jtr[4] += k * (s.r - r0);
+        }
+        let damp = 1e-9 * jtj.trace().max(1e-300);
+        for d in 0..5 {
+            jtj[(d, d)] += damp;
+        }
+        let Some(delta) = jtj.cholesky().map(|c| c.solve(&(-jtr))) else { break };
+        let centroid_shift = e1 * delta[2] + e2 * delta[3];
+        let a_new = (s.a + e1 * delta[0] + e2 * delta[1]).normalize();
+        s.c += centroid_shift;
+        s.a = a_new;
+        s.r += delta[4];
+        let step = (delta[0].powi(2) + delta[1].powi(2)).sqrt() + (delta[2].abs() + delta[3].abs() + delta[4].abs()) / extent;
+        if step < 1e-12 {
+            break;
+        }
+    }
+    scale
+}
+
+/// Fits a cylinder to `points` (at least 6, finite, in any consistent unit).
+///
+/// Returns [`OctError::Value`] when the points are degenerate (e.g. all on a line or a plane
+/// with no curvature the fit can use).
+pub fn fit_cylinder(points: &[[f64; 3]], opts: &FitOptions) -> Result<Cylinder> {
+    check_points(points, "points", 6)?;
+    let pts: Vec<Vector3<f64>> = points.iter().map(|p| Vector3::from(*p)).collect();
+    let p = pca(points)?;
+    let mut starts: Vec<Vector3<f64>> = Vec::new();
+    if let Some(h) = opts.axis_hint {
+        let h = Vector3::from(h);
+        if h.norm().is_finite() && h.norm() > 0.0 {
+            starts.push(h.normalize());
+        }
+    }
+    starts.extend((0..3).map(|k| p.axes.row(k).transpose()));
+    let mut best: Option<(f64, State, f64)> = None;
+    let mut res = vec![0.0; pts.len()];
+    for a in starts {
+        let Some(mut s) = circle_start(&pts, a, p.mean) else { continue };
+        let scale = refine(&pts, &mut s, opts.radius_prior);
+        if !(s.r.is_finite() && s.r > 0.0 && s.a.iter().all(|v| v.is_finite())) {
+            continue;
+        }
+        for (r, q) in res.iter_mut().zip(&pts) {
+            *r = residual(q, &s);
+        }
+        let score = median_abs(&mut res);
+        if best.as_ref().is_none_or(|b| score < b.0) {
+            best = Some((score, s, scale));
+        }
+    }
+    let Some((_, s, scale)) = best else {
+        return Err(OctError::Value {
+            name: "points",
+            reason: "no cylinder fits: the points are collinear or coincident".into(),
+        });
+    };
+    let inliers: Vec<bool> = pts.iter().map(|q| residual(q, &s).abs() <= INLIER_SCALES * scale).collect();
+    let n_in = inliers.iter().filter(|&&b| b).count().max(1);
+    let mut sq = 0.0;
+    let mut centroid = Vector3::zeros();
+    let (e1, e2) = frame(&s.a);
+    let mut angles = Vec::with_capacity(n_in);
+    for (q, _) in pts.iter().zip(&inliers).filter(|(_, &b)| b) {
+        sq += residual(q, &s).powi(2);
+        centroid += q;
+        let d = q - s.c;
+        angles.push(d.dot(&e2).atan2(d.dot(&e1)));
+    }
+    centroid /= n_in as f64;
+    let axis = fix_sign(s.a);
+    let point = s.c + axis * (centroid - s.c).dot(&axis);
+    Ok(Cylinder {
+        point,
+        axis,
+        radius: s.r,
+        rms: (sq / n_in as f64).sqrt(),
+        scale,
+        inliers,
+        arc_deg: coverage_deg(&mut angles),
+    })
+}
+
+/// 360° minus the largest gap between sorted angles (radians in, degrees out).
+fn coverage_deg(angles: &mut [f64]) -> f64 {
+    if angles.len() < 2 {
+        return 0.0;
+    }
+    angles.sort_by(f64::total_cmp);
+    let mut gap = angles[0] + std::f64::consts::TAU - angles[angles.len() - 1];
+    for w in angles.windows(2) {
+        gap = gap.max(w[1] - w[0]);
+    }
+    (std::f64::consts::TAU - gap).to_degrees()
+}

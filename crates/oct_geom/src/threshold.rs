@@ -1,0 +1,92 @@
+//! The automatic threshold: from the noise floor's own statistics, not from a global Otsu.
+//!
+//! Most voxels of a tool scan are noise (above the tissue, in the tool's shadow, deep in the
+//! eye), so the mode of the sample histogram is the noise floor whatever the gain, and the
+//! distance from the mode down to the 5th percentile measures the noise's spread whatever the
+//! scanner's averaging (12.9 dB for the log-exponential law of unaveraged speckle, 1.64 sigma
+//! for noise that averaging has made Gaussian in dB). A voxel is a *strong echo* when it stands
+//! [`SPREADS_ABOVE_NOISE`] spreads above the mode: 25.8 dB for unaveraged noise, where noise
+//! exceeds it with probability e^-380, and 3.3 sigma for Gaussian noise. Tissue may exceed the
+//! threshold too; it is told from the tool by the shadow test in [`crate::segment`], so a
+//! brighter retina cannot "win" the threshold as it does Otsu's between-class variance.
+
+use crate::volume::VolumeView;
+
+/// A strong echo stands this many noise spreads above the noise floor's mode.
+pub const SPREADS_ABOVE_NOISE: f32 = 2.0;
+
+/// About this many A-scans are sampled for the histogram (all their depths are used).
+const SAMPLED_ASCANS: usize = 4096;
+
+/// Histogram bins across the sampled range.
+const BINS: usize = 1024;
+
+/// The noise floor's statistics and the threshold derived from them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct NoiseStats {
+    /// Mode of the sample histogram: the noise floor (volume units, dB in practice).
+    pub floor: f32,
+    /// Mode minus 5th percentile: the noise's spread (the same units).
+    pub spread: f32,
+    /// The strong-echo threshold, `floor + SPREADS_ABOVE_NOISE * spread`.
+    pub threshold: f32,
+    /// The largest sampled value, for a sanity check against the threshold.
+    pub max: f32,
+}
+
+/// Estimates the noise floor from a regular subsample of A-scans.
+pub fn noise_stats(vol: &VolumeView<'_>) -> NoiseStats {
+    let [nx, ny, _] = vol.shape();
+    let step = ((nx * ny) as f64 / SAMPLED_ASCANS as f64).sqrt().max(1.0) as usize;
+    let mut sample = Vec::new();
+    let mut scratch = Vec::new();
+    let mut i = step / 2;
+    while i < nx {
+        let mut j = step / 2;
+        while j < ny {
+            sample.extend_from_slice(vol.ascan(i, j, &mut scratch));
+            j += step;
+        }
+        i += step;
+    }
+    stats_of(&sample)
+}
+
+/// Noise statistics of a sample of values (all finite).
+pub fn stats_of(sample: &[f32]) -> NoiseStats {
+    let (lo, hi) = sample
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    if sample.is_empty() || hi <= lo {
+        let v = if sample.is_empty() { 0.0 } else { lo };
+        return NoiseStats { floor: v, spread: 0.0, threshold: f32::INFINITY, max: v };
+    }
+    let width = (hi - lo) / BINS as f32;
+    let mut hist = vec![0u32; BINS];
+    for &v in sample {
+        let b = (((v - lo) / width) as usize).min(BINS - 1);
+        hist[b] += 1;
+    }
+    // Mode of the histogram smoothed over 5 bins (speckle makes single bins noisy).
+    let smooth = |b: usize| -> u64 {
+        hist[b.saturating_sub(2)..(b + 3).min(BINS)].iter().map(|&c| u64::from(c)).sum()
+    };
+    let mode_bin = (0..BINS).max_by_key(|&b| (smooth(b), std::cmp::Reverse(b))).unwrap_or(0);
+    let floor = lo + (mode_bin as f32 + 0.5) * width;
+    // 5th percentile from the cumulative histogram.
+    let target = (sample.len() as f64 * 0.05).ceil() as u64;
+    let mut acc = 0u64;
+    let mut q05_bin = 0;
+    for (b, &c) in hist.iter().enumerate() {
+        acc += u64::from(c);
+        if acc >= target {
+            q05_bin = b;
+            break;
+        }
+    }
+    let q05 = lo + q05_bin as f32 * width;
+    // A noise-free (e.g. binary) background has no spread: fall back to 2 % of the range
+    // above the floor, so that anything clearly brighter than the background is an echo.
+    let spread = (floor - q05).max(0.02 * (hi - floor)).max(1e-6 * (hi - lo));
+    NoiseStats { floor, spread, threshold: floor + SPREADS_ABOVE_NOISE * spread, max: hi }
+}

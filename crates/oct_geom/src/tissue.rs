@@ -1,0 +1,68 @@
+//! Layered retina below a curved fundus surface: the mean backscatter of tissue versus depth.
+//!
+//! Reflectivities follow the bands of a clinical 1060 nm OCT B-scan of the posterior pole
+//! (bright nerve-fibre layer, dark nuclear layers, bright ellipsoid zone and RPE at ~300 µm,
+//! a bright choroid, then sclera), scaled so that the RPE is 1. Light is attenuated on the
+//! way in and out, `exp(-2 mu d)` (Beer-Lambert, round trip).
+
+/// Depth bands below the inner limiting membrane: (bottom of the band in µm, reflectivity).
+const BANDS: [(f64, f64); 11] = [
+    (15.0, 0.50),  // inner limiting membrane and nerve-fibre layer
+    (100.0, 0.25), // ganglion cell and inner plexiform layers
+    (140.0, 0.08), // inner nuclear layer
+    (170.0, 0.20), // outer plexiform layer
+    (240.0, 0.04), // outer nuclear layer
+    (250.0, 0.10), // external limiting membrane
+    (265.0, 0.60), // ellipsoid zone
+    (280.0, 0.20), // interdigitation zone
+    (300.0, 1.00), // retinal pigment epithelium / Bruch's membrane
+    (520.0, 0.40), // choroid
+    (f64::INFINITY, 0.25), // sclera
+];
+
+/// The tissue of a simulated scan.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tissue {
+    /// Depth (µm) of the inner retinal surface at the lateral centre of the scan.
+    pub surface_um: f64,
+    /// Radius of curvature of the fundus (µm); the surface rises towards the objective away
+    /// from the centre, `z = surface_um - rho^2 / (2 R)`. Infinite for a flat surface.
+    pub curvature_radius_um: f64,
+    /// Mean intensity of the RPE (linear, in units of the mean noise intensity).
+    pub rpe_intensity: f64,
+    /// Attenuation coefficient (1/µm); the round trip costs `exp(-2 mu d)`.
+    pub attenuation_per_um: f64,
+}
+
+impl Tissue {
+    /// Depth (µm) of the tissue surface under lateral position (x, y), with (cx, cy) the
+    /// centre of the scan.
+    #[inline]
+    pub fn surface_at(&self, x: f64, y: f64, cx: f64, cy: f64) -> f64 {
+        let rho2 = (x - cx).powi(2) + (y - cy).powi(2);
+        if self.curvature_radius_um.is_finite() {
+            self.surface_um - rho2 / (2.0 * self.curvature_radius_um)
+        } else {
+            self.surface_um
+        }
+    }
+
+    /// Mean intensity of the tissue at `depth_um` below its surface (0 above it).
+    #[inline]
+    pub fn intensity(&self, depth_um: f64) -> f64 {
+        if depth_um < 0.0 {
+            return 0.0;
+        }
+        let band = BANDS
+            .iter()
+            .find(|(bottom, _)| depth_um < *bottom)
+            .map_or(0.25, |b| b.1);
+        self.rpe_intensity * band * (-2.0 * self.attenuation_per_um * depth_um).exp()
+    }
+
+    /// The round-trip transmission of `depth_um` of tissue (1 above the surface).
+    #[inline]
+    pub fn transmission(&self, depth_um: f64) -> f64 {
+        (-2.0 * self.attenuation_per_um * depth_um.max(0.0)).exp()
+    }
+}

@@ -1,0 +1,124 @@
+//! A borrowed view of an OCT volume in any memory order, and the voxel geometry.
+//!
+//! A volume is indexed (x, y, z) with z the depth, growing away from the objective. Voxel
+//! (i, j, k) sits at (i*dx, j*dy, k*dz) µm. The samples live in one contiguous `f32` buffer in
+//! any axis order: `strides[d]` is the step in the buffer for one voxel along axis d. The fast
+//! path is z-contiguous memory (`strides[2] == 1`: C-ordered (x, y, z) arrays and Thorlabs
+//! `.oct` data, which is stored Z fastest), where every A-scan is one contiguous slice; any
+//! other order is read through its strides without a copy.
+
+use crate::error::{OctError, Result};
+
+/// A read-only OCT volume: samples in dB (any monotone scale works), shape (nx, ny, nz).
+#[derive(Debug, Clone, Copy)]
+pub struct VolumeView<'a> {
+    data: &'a [f32],
+    shape: [usize; 3],
+    strides: [usize; 3],
+    voxel_um: [f64; 3],
+}
+
+impl<'a> VolumeView<'a> {
+    /// Wraps `data` with `shape` (nx, ny, nz), element `strides` per axis and voxel size (µm).
+    ///
+    /// Fails if a size is zero, the strides address memory past the buffer, two axes alias the
+    /// same memory, or a voxel size is not finite and positive.
+    pub fn new(
+        data: &'a [f32],
+        shape: [usize; 3],
+        strides: [usize; 3],
+        voxel_um: [f64; 3],
+    ) -> Result<Self> {
+        if shape.contains(&0) {
+            return Err(OctError::Shape {
+                name: "volume",
+                expected: "a non-empty 3-D volume (nx, ny, nz)".into(),
+                got: format!("shape {shape:?}"),
+            });
+        }
+        if voxel_um.iter().any(|v| !v.is_finite() || *v <= 0.0) {
+            return Err(OctError::Value {
+                name: "voxel_um",
+                reason: format!("expected three finite positive sizes in µm, got {voxel_um:?}"),
+            });
+        }
+        let last = (0..3).try_fold(0usize, |acc, d| {
+            (shape[d] - 1)
+                .checked_mul(strides[d])
+                .and_then(|s| acc.checked_add(s))
+        });
+        let n: usize = shape.iter().product();
+        let ok = matches!(last, Some(l) if l < data.len()) && data.len() >= n && no_alias(shape, strides);
+        if !ok {
+            return Err(OctError::Shape {
+                name: "volume",
+                expected: format!("a buffer laid out as shape {shape:?} with strides {strides:?}"),
+                got: format!("{} samples", data.len()),
+            });
+        }
+        Ok(Self { data, shape, strides, voxel_um })
+    }
+
+    /// Wraps a C-ordered (x, y, z) buffer (z fastest): the fast path.
+    pub fn c_order(data: &'a [f32], shape: [usize; 3], voxel_um: [f64; 3]) -> Result<Self> {
+        Self::new(data, shape, [shape[1] * shape[2], shape[2], 1], voxel_um)
+    }
+
+    /// Shape (nx, ny, nz).
+    pub fn shape(&self) -> [usize; 3] {
+        self.shape
+    }
+
+    /// Voxel size (dx, dy, dz) in µm.
+    pub fn voxel_um(&self) -> [f64; 3] {
+        self.voxel_um
+    }
+
+    /// Number of A-scans, nx * ny.
+    pub fn n_ascans(&self) -> usize {
+        self.shape[0] * self.shape[1]
+    }
+
+    /// The A-scan at lateral index (i, j): the samples along z, top (k = 0) first.
+    ///
+    /// Contiguous memory is borrowed; strided memory is gathered into `scratch`.
+    #[inline]
+    pub fn ascan<'s>(&'s self, i: usize, j: usize, scratch: &'s mut Vec<f32>) -> &'s [f32] {
+        let base = i * self.strides[0] + j * self.strides[1];
+        let nz = self.shape[2];
+        if self.strides[2] == 1 {
+            &self.data[base..base + nz]
+        } else {
+            scratch.clear();
+            scratch.extend((0..nz).map(|k| self.data[base + k * self.strides[2]]));
+            scratch
+        }
+    }
+
+    /// Whether every sample is finite (one pass over the buffer when it is exactly the volume).
+    pub fn all_finite(&self) -> bool {
+        let n: usize = self.shape.iter().product();
+        if self.data.len() == n {
+            return self.data.iter().all(|v| v.is_finite());
+        }
+        let mut scratch = Vec::new();
+        (0..self.shape[0]).all(|i| {
+            (0..self.shape[1]).all(|j| self.ascan(i, j, &mut scratch).iter().all(|v| v.is_finite()))
+        })
+    }
+}
+
+/// True when the axes address distinct memory: sorting axes by stride, each stride must step
+/// over the whole extent of the faster axes (a permutation of a dense array satisfies this).
+fn no_alias(shape: [usize; 3], strides: [usize; 3]) -> bool {
+    let mut order = [0usize, 1, 2];
+    order.sort_by_key(|&d| strides[d]);
+    let mut extent = 1usize;
+    for &d in &order {
+        if shape[d] > 1 && strides[d] < extent {
+            return false;
+        }
+        extent = strides[d].saturating_mul(shape[d]).max(extent);
+    }
+    true
+}
