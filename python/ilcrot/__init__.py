@@ -11,6 +11,7 @@ Units: millimetres and radians on the robot side, micrometres (``*_um``) on the 
 
 from __future__ import annotations
 
+from ilcrot import oct
 from ilcrot._core import __version__
 
-__all__ = ["__version__"]
+__all__ = ["__version__", "oct"]

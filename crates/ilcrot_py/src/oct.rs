@@ -1,8 +1,440 @@
-//! Bindings of the oct area.
+//! Bindings of the OCT area: tip extraction, cylinder fit, PCA, registration, forward model.
+//!
+//! Volumes arrive as float32 arrays in any memory order. A volume whose axes are a permutation
+//! of a dense buffer (C order, Fortran order, the (x, y, z) view of Thorlabs' Z-fastest data)
+//! is borrowed without a copy; anything else (negative or gapped strides) is copied once.
 
+use crate::errors::oct_err;
+use numpy::ndarray::{Array2, ArrayView3};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3, PyReadonlyArray2, PyReadonlyArray3};
+use oct_geom::OctError;
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+pyo3::create_exception!(
+    ilcrot.oct,
+    ToolNotFound,
+    PyValueError,
+    "No tool is visible in the volume (a ValueError): the message says what the segmentation saw."
+);
+
+/// Maps core errors, sending `ToolNotFound` to its own exception.
+fn err(e: OctError) -> PyErr {
+    match e {
+        OctError::ToolNotFound { .. } => ToolNotFound::new_err(e.to_string()),
+        other => oct_err(other),
+    }
+}
+
+/// Rows of an (N, 3) array as points.
+fn points_of(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<[f64; 3]>> {
+    let v = a.as_array();
+    if v.ncols() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{name}: expected shape (N, 3), got {:?}",
+            v.shape()
+        )));
+    }
+    Ok(v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+}
+
+/// Runs `f` on a borrowed (or, for gapped strides, copied) view of `vol`.
+fn with_volume<R>(
+    vol: ArrayView3<'_, f32>,
+    voxel_um: [f64; 3],
+    f: impl FnOnce(&oct_geom::VolumeView<'_>) -> R,
+) -> PyResult<R> {
+    let shape = [vol.shape()[0], vol.shape()[1], vol.shape()[2]];
+    let strides = vol.strides();
+    let mut order = [0usize, 1, 2];
+    order.sort_by_key(|&d| std::cmp::Reverse(strides[d]));
+    let permuted = vol.permuted_axes(order);
+    let owned;
+    let (data, mem_shape, perm) = match permuted.to_slice() {
+        Some(s) => (
+            s,
+            [shape[order[0]], shape[order[1]], shape[order[2]]],
+            order,
+        ),
+        None => {
+            owned = vol.as_standard_layout().into_owned();
+            let s = owned
+                .as_slice()
+                .ok_or_else(|| PyValueError::new_err("volume: could not lay out the array"))?;
+            (s, shape, [0, 1, 2])
+        }
+    };
+    let mut axis_strides = [0usize; 3];
+    let c_strides = [mem_shape[1] * mem_shape[2], mem_shape[2], 1];
+    for (p, &d) in perm.iter().enumerate() {
+        axis_strides[d] = c_strides[p];
+    }
+    let view = oct_geom::VolumeView::new(data, shape, axis_strides, voxel_um).map_err(err)?;
+    Ok(f(&view))
+}
+
+/// The needle tip found in a volume, with the figures that say how far to trust it.
+#[pyclass(frozen, name = "TipResult", module = "ilcrot.oct")]
+pub struct PyTipResult(oct_geom::TipResult);
+
+#[pymethods]
+impl PyTipResult {
+    /// Tip position (µm, scan frame), shape (3,).
+    #[getter]
+    fn tip_um<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.0.tip_um)
+    }
+    /// Unit axis pointing from the shaft to the tip, shape (3,).
+    #[getter]
+    fn axis<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, &self.0.axis)
+    }
+    /// Fitted shaft radius (µm).
+    #[getter]
+    fn radius_um(&self) -> f64 {
+        self.0.radius_um
+    }
+    /// Points of the tool's surface used.
+    #[getter]
+    fn n_points(&self) -> usize {
+        self.0.n_points
+    }
+    /// RMS distance of the inliers from the cylinder (µm).
+    #[getter]
+    fn residual_um(&self) -> f64 {
+        self.0.residual_um
+    }
+    /// Fraction of the tool's points that fit the cylinder.
+    #[getter]
+    fn inlier_fraction(&self) -> f64 {
+        self.0.inlier_fraction
+    }
+    /// Strong-echo threshold used (the volume's units, dB).
+    #[getter]
+    fn threshold(&self) -> f64 {
+        self.0.threshold
+    }
+    /// Noise floor: mode of the volume's histogram (dB).
+    #[getter]
+    fn noise_floor(&self) -> f64 {
+        self.0.noise_floor
+    }
+    /// Noise spread: mode minus 5th percentile (dB).
+    #[getter]
+    fn noise_spread(&self) -> f64 {
+        self.0.noise_spread
+    }
+    /// Angular coverage of the visible arc about the axis (degrees).
+    #[getter]
+    fn arc_deg(&self) -> f64 {
+        self.0.arc_deg
+    }
+    /// Extent of the fitted points along the axis (µm).
+    #[getter]
+    fn length_um(&self) -> f64 {
+        self.0.length_um
+    }
+    /// Connected components of tool echoes (1 for a clean scan).
+    #[getter]
+    fn n_components(&self) -> usize {
+        self.0.n_components
+    }
+    /// Fraction of all tool echoes in the chosen component.
+    #[getter]
+    fn component_fraction(&self) -> f64 {
+        self.0.component_fraction
+    }
+    /// Whether the shaft end was found at the volume's boundary (else: deeper end = tip).
+    #[getter]
+    fn shaft_at_boundary(&self) -> bool {
+        self.0.shaft_at_boundary
+    }
+    fn __repr__(&self) -> String {
+        let t = &self.0;
+        format!(
+            "TipResult(tip_um=[{:.2}, {:.2}, {:.2}], axis=[{:.4}, {:.4}, {:.4}], radius_um={:.2}, n_points={}, \
+             residual_um={:.2}, inlier_fraction={:.3}, arc_deg={:.0}, threshold={:.2})",
+            t.tip_um[0], t.tip_um[1], t.tip_um[2], t.axis[0], t.axis[1], t.axis[2], t.radius_um, t.n_points,
+            t.residual_um, t.inlier_fraction, t.arc_deg, t.threshold
+        )
+    }
+}
+
+/// A fitted cylinder: `.inliers` is a boolean mask over the input points.
+#[pyclass(frozen, name = "Cylinder", module = "ilcrot.oct")]
+pub struct PyCylinder(oct_geom::Cylinder);
+
+#[pymethods]
+impl PyCylinder {
+    /// Point on the axis nearest the inliers' centroid, shape (3,).
+    #[getter]
+    fn point<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.0.point.as_slice())
+    }
+    /// Unit axis (largest-magnitude component positive), shape (3,).
+    #[getter]
+    fn axis<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.0.axis.as_slice())
+    }
+    /// Radius (the points' unit).
+    #[getter]
+    fn radius(&self) -> f64 {
+        self.0.radius
+    }
+    /// RMS residual of the inliers (the points' unit).
+    #[getter]
+    fn rms(&self) -> f64 {
+        self.0.rms
+    }
+    /// Robust scale of the residuals (1.4826 MAD).
+    #[getter]
+    fn scale(&self) -> f64 {
+        self.0.scale
+    }
+    /// Boolean mask, shape (N,): points within 3 robust scales of the surface.
+    #[getter]
+    fn inliers<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
+        PyArray1::from_slice(py, &self.0.inliers)
+    }
+    /// Angular coverage of the inliers about the axis (degrees).
+    #[getter]
+    fn arc_deg(&self) -> f64 {
+        self.0.arc_deg
+    }
+    fn __repr__(&self) -> String {
+        let c = &self.0;
+        let n_in = c.inliers.iter().filter(|&&b| b).count();
+        format!(
+            "Cylinder(point=[{:.4}, {:.4}, {:.4}], axis=[{:.5}, {:.5}, {:.5}], radius={:.4}, rms={:.4}, inliers={}/{})",
+            c.point[0], c.point[1], c.point[2], c.axis[0], c.axis[1], c.axis[2], c.radius, c.rms, n_in, c.inliers.len()
+        )
+    }
+}
+
+/// A rigid transform `dst ~ src @ rotation.T + translation`.
+#[pyclass(frozen, name = "Rigid", module = "ilcrot.oct")]
+pub struct PyRigid {
+    inner: oct_geom::Rigid,
+    src_scale: f64,
+}
+
+#[pymethods]
+impl PyRigid {
+    /// Proper rotation (det +1), shape (3, 3).
+    #[getter]
+    fn rotation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let r = &self.inner.rotation;
+        Array2::from_shape_fn((3, 3), |(i, j)| r[(i, j)]).into_pyarray(py)
+    }
+    /// Translation (units of dst), shape (3,).
+    #[getter]
+    fn translation<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<f64>> {
+        PyArray1::from_slice(py, self.inner.translation.as_slice())
+    }
+    /// RMS residual (units of dst).
+    #[getter]
+    fn rms(&self) -> f64 {
+        self.inner.rms
+    }
+    /// Scale applied to src before the rotation (1, or 1e-3 for µm -> mm).
+    #[getter]
+    fn scale(&self) -> f64 {
+        self.src_scale
+    }
+    /// Maps points (N, 3) or (3,) of the source frame: `scale * p @ R.T + t`.
+    fn apply<'py>(
+        &self,
+        py: Python<'py>,
+        points: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let pts = points_of(&points, "points")?;
+        let (r, t, k) = (
+            &self.inner.rotation,
+            &self.inner.translation,
+            self.src_scale,
+        );
+        let out = Array2::from_shape_fn((pts.len(), 3), |(i, d)| {
+            let p = nalgebra::Vector3::from(pts[i]) * k;
+            (r * p + t)[d]
+        });
+        Ok(out.into_pyarray(py))
+    }
+    fn __repr__(&self) -> String {
+        let r = &self.inner.rotation;
+        let t = &self.inner.translation;
+        format!(
+            "Rigid(rotation=[[{:.5}, {:.5}, {:.5}], [{:.5}, {:.5}, {:.5}], [{:.5}, {:.5}, {:.5}]], translation=[{:.5}, {:.5}, {:.5}], rms={:.4e}, scale={})",
+            r[(0, 0)], r[(0, 1)], r[(0, 2)], r[(1, 0)], r[(1, 1)], r[(1, 2)], r[(2, 0)], r[(2, 1)], r[(2, 2)], t[0], t[1], t[2], self.inner.rms, self.src_scale
+        )
+    }
+}
+
+/// Needle tip of a float32 volume (x, y, z) with voxel size `voxel_um` (dx, dy, dz).
+#[pyfunction]
+#[pyo3(signature = (volume, voxel_um, threshold=None, radius_prior_um=None))]
+fn oct_extract_tip(
+    py: Python<'_>,
+    volume: PyReadonlyArray3<'_, f32>,
+    voxel_um: [f64; 3],
+    threshold: Option<f32>,
+    radius_prior_um: Option<(f64, f64)>,
+) -> PyResult<PyTipResult> {
+    let opts = oct_geom::TipOptions {
+        threshold,
+        radius_prior_um,
+    };
+    let view = volume.as_array();
+    let res = py.detach(|| with_volume(view, voxel_um, |v| oct_geom::extract_tip(v, &opts)))?;
+    res.map(PyTipResult).map_err(err)
+}
+
+/// Robust cylinder fit of points (N, 3).
+#[pyfunction]
+#[pyo3(signature = (points, radius_prior=None, axis_hint=None))]
+fn oct_fit_cylinder(
+    py: Python<'_>,
+    points: PyReadonlyArray2<'_, f64>,
+    radius_prior: Option<(f64, f64)>,
+    axis_hint: Option<[f64; 3]>,
+) -> PyResult<PyCylinder> {
+    let pts = points_of(&points, "points")?;
+    let opts = oct_geom::FitOptions {
+        radius_prior,
+        axis_hint,
+    };
+    py.detach(|| oct_geom::fit_cylinder(&pts, &opts))
+        .map(PyCylinder)
+        .map_err(err)
+}
+
+/// PCA of points (N, 3): (mean (3,), axes (3, 3) rows by falling variance, variances (3,)).
+#[pyfunction]
+#[allow(clippy::type_complexity)]
+fn oct_pca<'py>(
+    py: Python<'py>,
+    points: PyReadonlyArray2<'py, f64>,
+) -> PyResult<(
+    Bound<'py, PyArray1<f64>>,
+    Bound<'py, PyArray2<f64>>,
+    Bound<'py, PyArray1<f64>>,
+)> {
+    let pts = points_of(&points, "points")?;
+    let p = oct_geom::pca(&pts).map_err(err)?;
+    let axes = Array2::from_shape_fn((3, 3), |(i, j)| p.axes[(i, j)]);
+    Ok((
+        PyArray1::from_slice(py, p.mean.as_slice()),
+        axes.into_pyarray(py),
+        PyArray1::from_slice(py, p.variances.as_slice()),
+    ))
+}
+
+/// Rigid registration `dst ~ src @ R.T + t` (Kabsch with a reflection guard).
+#[pyfunction]
+fn oct_register(
+    src: PyReadonlyArray2<'_, f64>,
+    dst: PyReadonlyArray2<'_, f64>,
+) -> PyResult<PyRigid> {
+    let (s, d) = (points_of(&src, "src")?, points_of(&dst, "dst")?);
+    oct_geom::register(&s, &d)
+        .map(|inner| PyRigid {
+            inner,
+            src_scale: 1.0,
+        })
+        .map_err(err)
+}
+
+/// OCT-to-robot registration: `p_mm ~ 1e-3 * p_um @ R.T + t_mm`.
+#[pyfunction]
+fn oct_register_oct_to_robot(
+    points_um: PyReadonlyArray2<'_, f64>,
+    points_mm: PyReadonlyArray2<'_, f64>,
+) -> PyResult<PyRigid> {
+    let (s, d) = (
+        points_of(&points_um, "points_um")?,
+        points_of(&points_mm, "points_mm")?,
+    );
+    oct_geom::register_oct_to_robot(&s, &d)
+        .map(|inner| PyRigid {
+            inner,
+            src_scale: 1e-3,
+        })
+        .map_err(err)
+}
+
+/// Renders a needle volume: float32 dB, shape (nx, ny, nz). See `ilcrot.oct.simulate_volume`.
+#[pyfunction]
+#[pyo3(signature = (tip_um, axis, radius_um, shape, voxel_um, seed, bevel_deg, bevel_roll_deg,
+    tissue_gain, tool_gain, tissue_surface_um, noise_floor_db, tool_db, tissue_db,
+    center_nm, bandwidth_nm, tool_diffuse_fraction, curvature_radius_um, attenuation_per_mm))]
+#[allow(clippy::too_many_arguments)]
+fn oct_simulate_volume<'py>(
+    py: Python<'py>,
+    tip_um: [f64; 3],
+    axis: [f64; 3],
+    radius_um: f64,
+    shape: [usize; 3],
+    voxel_um: [f64; 3],
+    seed: u64,
+    bevel_deg: f64,
+    bevel_roll_deg: f64,
+    tissue_gain: f64,
+    tool_gain: f64,
+    tissue_surface_um: Option<f64>,
+    noise_floor_db: f64,
+    tool_db: f64,
+    tissue_db: f64,
+    center_nm: f64,
+    bandwidth_nm: f64,
+    tool_diffuse_fraction: f64,
+    curvature_radius_um: f64,
+    attenuation_per_mm: f64,
+) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    let mut model = oct_geom::ScanModel::new(shape, voxel_um, seed);
+    if let Some(s) = tissue_surface_um {
+        model.tissue.surface_um = s;
+    }
+    model.tissue_gain = tissue_gain;
+    model.tool_gain = tool_gain;
+    model.noise_floor_db = noise_floor_db;
+    model.tool_db = tool_db;
+    model.tissue_db = tissue_db;
+    model.center_nm = center_nm;
+    model.bandwidth_nm = bandwidth_nm;
+    model.tool_diffuse_fraction = tool_diffuse_fraction;
+    model.tissue.curvature_radius_um = curvature_radius_um;
+    model.tissue.attenuation_per_um = attenuation_per_mm * 1e-3;
+    let extent: f64 = (0..3)
+        .map(|d| (shape[d] as f64 * voxel_um[d]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let needle = oct_geom::Needle {
+        tip_um,
+        axis,
+        radius_um,
+        bevel_deg,
+        bevel_roll_deg,
+        shaft_length_um: 2.0 * extent + 1000.0,
+    };
+    let data = py
+        .detach(|| oct_geom::simulate(&needle, &model))
+        .map_err(err)?;
+    let arr = numpy::ndarray::Array1::from_vec(data)
+        .into_shape_with_order((shape[0], shape[1], shape[2]))
+        .map_err(|e| PyValueError::new_err(format!("shape: {e}")))?;
+    Ok(arr.into_pyarray(py))
+}
+
 /// Adds this area's functions and classes to the `_core` module.
-pub fn register(_m: &Bound<'_, PyModule>) -> PyResult<()> {
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("ToolNotFound", m.py().get_type::<ToolNotFound>())?;
+    m.add_class::<PyTipResult>()?;
+    m.add_class::<PyCylinder>()?;
+    m.add_class::<PyRigid>()?;
+    m.add_function(wrap_pyfunction!(oct_extract_tip, m)?)?;
+    m.add_function(wrap_pyfunction!(oct_fit_cylinder, m)?)?;
+    m.add_function(wrap_pyfunction!(oct_pca, m)?)?;
+    m.add_function(wrap_pyfunction!(oct_register, m)?)?;
+    m.add_function(wrap_pyfunction!(oct_register_oct_to_robot, m)?)?;
+    m.add_function(wrap_pyfunction!(oct_simulate_volume, m)?)?;
     Ok(())
 }

@@ -60,7 +60,11 @@ struct State {
 
 /// Two unit vectors completing `a` to an orthonormal frame.
 fn frame(a: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
-    let helper = if a.x.abs() < 0.9 { Vector3::x() } else { Vector3::y() };
+    let helper = if a.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
     let e1 = a.cross(&helper).normalize();
     (e1, a.cross(&e1))
 }
@@ -83,37 +87,60 @@ fn median_abs(v: &mut [f64]) -> f64 {
 /// Least-median circle in the plane normal to `a`: the best of seeded three-point circles.
 fn circle_start(pts: &[Vector3<f64>], a: Vector3<f64>, centroid: Vector3<f64>) -> Option<State> {
     let (e1, e2) = frame(&a);
-    let uv: Vec<(f64, f64)> = pts.iter().map(|p| ((p - centroid).dot(&e1), (p - centroid).dot(&e2))).collect();
+    let uv: Vec<(f64, f64)> = pts
+        .iter()
+        .map(|p| ((p - centroid).dot(&e1), (p - centroid).dot(&e2)))
+        .collect();
     let n = uv.len() as u64;
     let probe: Vec<usize> = (0..uv.len()).step_by((uv.len() / 400).max(1)).collect();
     let mut best: Option<(f64, f64, f64, f64)> = None;
     let mut res = Vec::with_capacity(probe.len());
     for t in 0..CIRCLE_TRIALS {
         let pick = |k: u64| (open_unit(mix(t, Stream::Surface, k)) * n as f64) as usize;
-        let (p, q, r) = (uv[pick(3 * t) % uv.len()], uv[pick(3 * t + 1) % uv.len()], uv[pick(3 * t + 2) % uv.len()]);
+        let (p, q, r) = (
+            uv[pick(3 * t) % uv.len()],
+            uv[pick(3 * t + 1) % uv.len()],
+            uv[pick(3 * t + 2) % uv.len()],
+        );
         let det = 2.0 * (p.0 * (q.1 - r.1) + q.0 * (r.1 - p.1) + r.0 * (p.1 - q.1));
         if det.abs() < 1e-12 {
             continue;
         }
-        let (sp, sq, sr) = (p.0 * p.0 + p.1 * p.1, q.0 * q.0 + q.1 * q.1, r.0 * r.0 + r.1 * r.1);
+        let (sp, sq, sr) = (
+            p.0 * p.0 + p.1 * p.1,
+            q.0 * q.0 + q.1 * q.1,
+            r.0 * r.0 + r.1 * r.1,
+        );
         let cx = (sp * (q.1 - r.1) + sq * (r.1 - p.1) + sr * (p.1 - q.1)) / det;
         let cy = (sp * (r.0 - q.0) + sq * (p.0 - r.0) + sr * (q.0 - p.0)) / det;
         let rad = ((p.0 - cx).powi(2) + (p.1 - cy).powi(2)).sqrt();
         res.clear();
-        res.extend(probe.iter().map(|&k| ((uv[k].0 - cx).powi(2) + (uv[k].1 - cy).powi(2)).sqrt() - rad));
+        res.extend(
+            probe
+                .iter()
+                .map(|&k| ((uv[k].0 - cx).powi(2) + (uv[k].1 - cy).powi(2)).sqrt() - rad),
+        );
         let score = median_abs(&mut res);
         if best.is_none_or(|b| score < b.0) {
             best = Some((score, cx, cy, rad));
         }
     }
-    best.map(|(_, cx, cy, r)| State { c: centroid + e1 * cx + e2 * cy, a, r })
+    best.map(|(_, cx, cy, r)| State {
+        c: centroid + e1 * cx + e2 * cy,
+        a,
+        r,
+    })
 }
 
 /// Iteratively reweighted Gauss-Newton on (1) from `s`; returns the final robust scale.
 fn refine(pts: &[Vector3<f64>], s: &mut State, prior: Option<(f64, f64)>) -> f64 {
     let mut res = vec![0.0; pts.len()];
     let mut scale = f64::INFINITY;
-    let extent = pts.iter().map(|p| (p - s.c).norm()).fold(0.0, f64::max).max(1e-300);
+    let extent = pts
+        .iter()
+        .map(|p| (p - s.c).norm())
+        .fold(0.0, f64::max)
+        .max(1e-300);
     for _ in 0..ITERATIONS {
         for (r, p) in res.iter_mut().zip(pts) {
             *r = residual(p, s);
@@ -134,7 +161,13 @@ fn refine(pts: &[Vector3<f64>], s: &mut State, prior: Option<(f64, f64)>) -> f64
             let perp = d - s.a * along;
             let rho = perp.norm().max(1e-300);
             let nrm = perp / rho;
-            let j = Vector5::new(-along * nrm.dot(&e1), -along * nrm.dot(&e2), -nrm.dot(&e1), -nrm.dot(&e2), -1.0);
+            let j = Vector5::new(
+                -along * nrm.dot(&e1),
+                -along * nrm.dot(&e2),
+                -nrm.dot(&e1),
+                -nrm.dot(&e2),
+                -1.0,
+            );
             jtj += j * j.transpose() * w;
             jtr += j * (w * r);
         }
@@ -147,13 +180,16 @@ fn refine(pts: &[Vector3<f64>], s: &mut State, prior: Option<(f64, f64)>) -> f64
         for d in 0..5 {
             jtj[(d, d)] += damp;
         }
-        let Some(delta) = jtj.cholesky().map(|c| c.solve(&(-jtr))) else { break };
+        let Some(delta) = jtj.cholesky().map(|c| c.solve(&(-jtr))) else {
+            break;
+        };
         let centroid_shift = e1 * delta[2] + e2 * delta[3];
         let a_new = (s.a + e1 * delta[0] + e2 * delta[1]).normalize();
         s.c += centroid_shift;
         s.a = a_new;
         s.r += delta[4];
-        let step = (delta[0].powi(2) + delta[1].powi(2)).sqrt() + (delta[2].abs() + delta[3].abs() + delta[4].abs()) / extent;
+        let step = (delta[0].powi(2) + delta[1].powi(2)).sqrt()
+            + (delta[2].abs() + delta[3].abs() + delta[4].abs()) / extent;
         if step < 1e-12 {
             break;
         }
@@ -180,7 +216,9 @@ pub fn fit_cylinder(points: &[[f64; 3]], opts: &FitOptions) -> Result<Cylinder> 
     let mut best: Option<(f64, State, f64)> = None;
     let mut res = vec![0.0; pts.len()];
     for a in starts {
-        let Some(mut s) = circle_start(&pts, a, p.mean) else { continue };
+        let Some(mut s) = circle_start(&pts, a, p.mean) else {
+            continue;
+        };
         let scale = refine(&pts, &mut s, opts.radius_prior);
         if !(s.r.is_finite() && s.r > 0.0 && s.a.iter().all(|v| v.is_finite())) {
             continue;
@@ -199,7 +237,10 @@ pub fn fit_cylinder(points: &[[f64; 3]], opts: &FitOptions) -> Result<Cylinder> 
             reason: "no cylinder fits: the points are collinear or coincident".into(),
         });
     };
-    let inliers: Vec<bool> = pts.iter().map(|q| residual(q, &s).abs() <= INLIER_SCALES * scale).collect();
+    let inliers: Vec<bool> = pts
+        .iter()
+        .map(|q| residual(q, &s).abs() <= INLIER_SCALES * scale)
+        .collect();
     let n_in = inliers.iter().filter(|&&b| b).count().max(1);
     let mut sq = 0.0;
     let mut centroid = Vector3::zeros();

@@ -13,7 +13,7 @@
 
 use crate::error::{OctError, Result};
 use crate::needle::{Hit, Needle};
-use crate::speckle::{fast_db, mix, normal_pair, speckle_db, Stream};
+use crate::speckle::{fast_db, mix, normal_pair, speckle_db_fast, AscanRng, Stream};
 use crate::tissue::Tissue;
 use rayon::prelude::*;
 
@@ -82,21 +82,53 @@ impl ScanModel {
     fn check(&self) -> Result<()> {
         let bad = |name: &'static str, reason: String| Err(OctError::Value { name, reason });
         if self.shape.contains(&0) || self.shape.iter().product::<usize>() > 1 << 31 {
-            return bad("shape", format!("expected 1..2^31 voxels, got {:?}", self.shape));
+            return bad(
+                "shape",
+                format!("expected 1..2^31 voxels, got {:?}", self.shape),
+            );
         }
         if self.voxel_um.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-            return bad("voxel_um", format!("expected finite positive sizes, got {:?}", self.voxel_um));
+            return bad(
+                "voxel_um",
+                format!("expected finite positive sizes, got {:?}", self.voxel_um),
+            );
         }
-        let positive = [self.center_nm, self.bandwidth_nm, self.tool_gain, self.tissue_gain];
+        let positive = [
+            self.center_nm,
+            self.bandwidth_nm,
+            self.tool_gain,
+            self.tissue_gain,
+        ];
         if positive.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-            return bad("center_nm", "wavelength, bandwidth and gains must be finite and > 0".into());
+            return bad(
+                "center_nm",
+                "wavelength, bandwidth and gains must be finite and > 0".into(),
+            );
         }
-        let finite = [self.noise_floor_db, self.tool_db, self.tissue_db, self.tissue.surface_um];
-        if finite.iter().any(|v| !v.is_finite()) || !(0.0..=1.0).contains(&self.tool_diffuse_fraction) {
-            return bad("tool_db", "levels and surface depth must be finite, diffuse fraction in [0, 1]".into());
+        let finite = [
+            self.noise_floor_db,
+            self.tool_db,
+            self.tissue_db,
+            self.tissue.surface_um,
+        ];
+        if finite.iter().any(|v| !v.is_finite())
+            || !(0.0..=1.0).contains(&self.tool_diffuse_fraction)
+        {
+            return bad(
+                "tool_db",
+                "levels and surface depth must be finite, diffuse fraction in [0, 1]".into(),
+            );
         }
-        if !(self.tissue.attenuation_per_um >= 0.0) || !(self.tissue.curvature_radius_um > 0.0) {
-            return bad("tissue", "attenuation must be >= 0 and curvature radius > 0".into());
+        let att_ok =
+            self.tissue.attenuation_per_um.is_finite() && self.tissue.attenuation_per_um >= 0.0;
+        if !att_ok
+            || self.tissue.curvature_radius_um.is_nan()
+            || self.tissue.curvature_radius_um <= 0.0
+        {
+            return bad(
+                "tissue",
+                "attenuation must be >= 0 and curvature radius > 0".into(),
+            );
         }
         Ok(())
     }
@@ -123,9 +155,15 @@ pub fn simulate(needle: &Needle, model: &ScanModel) -> Result<Vec<f32>> {
         let (i, j) = (a / ny, a % ny);
         let (x, y) = (i as f64 * dx, j as f64 * dy);
         let inside = x >= lo[0] && x <= hi[0] && y >= lo[1] && y <= hi[1];
-        let hit = if inside { mesh.first_hit(x, y, z0, depth_end) } else { None };
+        let hit = if inside {
+            mesh.first_hit(x, y, z0, depth_end)
+        } else {
+            None
+        };
         let surface = tissue.surface_at(x, y, cx, cy);
-        render_ascan(col, a as u64, model, &tissue, noise, tool, sigma_um, reach, surface, hit);
+        render_ascan(
+            col, a as u64, model, &tissue, noise, tool, sigma_um, reach, surface, hit,
+        );
     });
     Ok(out)
 }
@@ -160,27 +198,50 @@ fn render_ascan(
     let noise_db = fast_db(noise as f32);
     // Beneath the metal only noise returns.
     let shadow_from = hit.map_or(f64::INFINITY, |h| h.z_um);
+    // Voxels above the tissue or in the shadow hold noise only; in tissue the attenuation is
+    // advanced by one factor per voxel instead of an exp per voxel.
+    let k_tissue = ((surface / dz).ceil().max(0.0) as usize).min(nz);
+    let k_shadow = if shadow_from.is_finite() {
+        ((shadow_from / dz).ceil().max(0.0) as usize).min(nz)
+    } else {
+        nz
+    };
+    let step = (-2.0 * tissue.attenuation_per_um * dz).exp();
+    let mut trans = tissue.transmission(k_tissue as f64 * dz - surface);
+    let mut rng = AscanRng::new(seed, a);
     for (k, v) in col.iter_mut().enumerate() {
-        let z = k as f64 * dz;
-        let bits = mix(seed, Stream::Voxel, base + k as u64);
-        let t = if z < shadow_from { tissue.intensity(z - surface) } else { 0.0 };
-        let mean_db = if t > 0.0 { fast_db((noise + t) as f32) } else { noise_db };
-        *v = mean_db + speckle_db(bits);
+        let bits = rng.next_u64();
+        let mean_db = if k >= k_tissue && k < k_shadow {
+            let t = tissue.intensity_attenuated(k as f64 * dz - surface, trans);
+            trans *= step;
+            fast_db((noise + t) as f32)
+        } else {
+            noise_db
+        };
+        *v = mean_db + speckle_db_fast(bits);
     }
     let Some(h) = hit else { return };
     // The echo: a specular phasor (with the metal's diffuse part, one draw per A-scan) summed
     // coherently with the tissue-and-noise field of each voxel it overlaps.
     let beta = model.tool_diffuse_fraction;
     let (g1, g2) = normal_pair(mix(seed, Stream::Surface, a));
-    let (hr, hi) = ((1.0 - beta).sqrt() + beta.sqrt() * g1 / 2f64.sqrt(), beta.sqrt() * g2 / 2f64.sqrt());
-    let amp = (tool * metal_reflectivity(h.cos_incidence) * tissue.transmission(h.z_um - surface)).sqrt();
+    let (hr, hi) = (
+        (1.0 - beta).sqrt() + beta.sqrt() * g1 / 2f64.sqrt(),
+        beta.sqrt() * g2 / 2f64.sqrt(),
+    );
+    let amp =
+        (tool * metal_reflectivity(h.cos_incidence) * tissue.transmission(h.z_um - surface)).sqrt();
     let kc = (h.z_um / dz).round() as isize;
     for k in (kc - reach).max(0)..(kc + reach + 1).min(nz as isize) {
         let ku = k as usize;
         let z = ku as f64 * dz;
         let g = (-0.25 * ((z - h.z_um) / sigma_um).powi(2)).exp(); // field: sqrt of intensity PSF
-        let t = if z < shadow_from { tissue.intensity(z - surface) } else { 0.0 };
-        let (n1, n2) = normal_pair(mix(seed, Stream::Voxel, base + ku as u64));
+        let t = if z < shadow_from {
+            tissue.intensity(z - surface)
+        } else {
+            0.0
+        };
+        let (n1, n2) = normal_pair(mix(seed, Stream::Echo, base + ku as u64));
         let s = ((noise + t) * 0.5).sqrt();
         let (re, im) = (amp * g * hr + s * n1, amp * g * hi + s * n2);
         if let Some(v) = col.get_mut(ku) {

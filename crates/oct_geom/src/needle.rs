@@ -75,11 +75,15 @@ impl Needle {
         if !(self.bevel_deg > 0.0 && self.bevel_deg <= 90.0) {
             return Err(OctError::Value {
                 name: "bevel_deg",
-                reason: format!("expected an angle in (0, 90] degrees, got {}", self.bevel_deg),
+                reason: format!(
+                    "expected an angle in (0, 90] degrees, got {}",
+                    self.bevel_deg
+                ),
             });
         }
-        if !(self.shaft_length_um.is_finite() && self.shaft_length_um > 0.0)
-            || !self.bevel_roll_deg.is_finite()
+        if !(self.shaft_length_um.is_finite()
+            && self.shaft_length_um > 0.0
+            && self.bevel_roll_deg.is_finite())
         {
             return Err(OctError::Value {
                 name: "shaft_length_um",

@@ -42,7 +42,10 @@ pub fn check_points(points: &[[f64; 3]], name: &'static str, min: usize) -> Resu
 pub fn pca(points: &[[f64; 3]]) -> Result<Pca> {
     check_points(points, "points", 2)?;
     let n = points.len() as f64;
-    let mean = points.iter().fold(Vector3::zeros(), |m, p| m + Vector3::from(*p)) / n;
+    let mean = points
+        .iter()
+        .fold(Vector3::zeros(), |m, p| m + Vector3::from(*p))
+        / n;
     let mut cov = Matrix3::zeros();
     for p in points {
         let d = Vector3::from(*p) - mean;
@@ -58,13 +61,21 @@ pub fn pca(points: &[[f64; 3]]) -> Result<Pca> {
         rows[r] = fix_sign(v.normalize());
     }
     rows[2] = rows[0].cross(&rows[1]).normalize();
-    let axes = Matrix3::from_rows(&[rows[0].transpose(), rows[1].transpose(), rows[2].transpose()]);
+    let axes = Matrix3::from_rows(&[
+        rows[0].transpose(),
+        rows[1].transpose(),
+        rows[2].transpose(),
+    ]);
     let variances = Vector3::new(
         eig.eigenvalues[order[0]].max(0.0),
         eig.eigenvalues[order[1]].max(0.0),
         eig.eigenvalues[order[2]].max(0.0),
     );
-    Ok(Pca { mean, axes, variances })
+    Ok(Pca {
+        mean,
+        axes,
+        variances,
+    })
 }
 
 /// Flips `v` so that its largest-magnitude component is positive.

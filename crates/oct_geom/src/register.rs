@@ -43,22 +43,35 @@ pub fn register_scaled(src: &[[f64; 3]], dst: &[[f64; 3]], src_scale: f64) -> Re
     }
     let svd = h.svd(true, true);
     let (Some(u), Some(vt)) = (svd.u, svd.v_t) else {
-        return Err(OctError::Value { name: "src", reason: "SVD of the cross-covariance failed".into() });
+        return Err(OctError::Value {
+            name: "src",
+            reason: "SVD of the cross-covariance failed".into(),
+        });
     };
     let sv = svd.singular_values;
     let spread = s.iter().map(|p| (p - sm).norm_squared()).sum::<f64>();
-    if !(sv[1] > 1e-10 * sv[0].max(f64::MIN_POSITIVE)) || spread <= 0.0 {
+    if sv[1].is_nan() || sv[1] <= 1e-10 * sv[0].max(f64::MIN_POSITIVE) || spread <= 0.0 {
         return Err(OctError::Value {
             name: "src",
-            reason: "the points are collinear or coincident; give at least 3 points that span a plane".into(),
+            reason:
+                "the points are collinear or coincident; give at least 3 points that span a plane"
+                    .into(),
         });
     }
     let v = vt.transpose();
     let sign = (v * u.transpose()).determinant().signum();
     let r = v * Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, sign)) * u.transpose();
     let t = dm - r * sm;
-    let sq = s.iter().zip(&d).map(|(a, b)| (r * a + t - b).norm_squared()).sum::<f64>();
-    Ok(Rigid { rotation: r, translation: t, rms: (sq / n).sqrt() })
+    let sq = s
+        .iter()
+        .zip(&d)
+        .map(|(a, b)| (r * a + t - b).norm_squared())
+        .sum::<f64>();
+    Ok(Rigid {
+        rotation: r,
+        translation: t,
+        rms: (sq / n).sqrt(),
+    })
 }
 
 /// Registers `src` onto `dst`: `dst ~ src @ R.T + t`.

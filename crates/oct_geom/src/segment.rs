@@ -33,19 +33,97 @@ pub struct Echo {
 }
 
 /// Finds the tool's echo in every A-scan, in parallel. Index `i * ny + j`.
-pub fn find_echoes(vol: &VolumeView<'_>, stats: &NoiseStats, threshold: f32) -> Vec<Option<Echo>> {
-    let [nx, ny, _] = vol.shape();
+///
+/// Returns `None` if any sample is NaN or infinite: the check rides on the same pass over the
+/// memory (each A-scan is checked while it sits in the L1 cache).
+pub fn find_echoes(
+    vol: &VolumeView<'_>,
+    stats: &NoiseStats,
+    threshold: f32,
+) -> Option<Vec<Option<Echo>>> {
+    let [nx, ny, nz] = vol.shape();
     let dz = vol.voxel_um()[2];
     let shadow_len = ((SHADOW_UM / dz).ceil() as usize).max(6);
     let max_run = ((MAX_RUN_UM / dz).ceil() as usize).max(4);
     let quiet = stats.floor + stats.spread;
-    (0..nx * ny)
+    let one = |col: &[f32]| -> Result<Option<Echo>, ()> {
+        if !all_finite(col) {
+            return Err(());
+        }
+        Ok(echo_in(
+            col,
+            dz,
+            threshold,
+            quiet,
+            stats.floor,
+            shadow_len,
+            max_run,
+        ))
+    };
+    if vol.z_contiguous() {
+        return (0..nx * ny)
+            .into_par_iter()
+            .map_init(Vec::new, |scratch, a| {
+                one(vol.ascan(a / ny, a % ny, scratch))
+            })
+            .collect::<Result<Vec<_>, ()>>()
+            .ok();
+    }
+    // Strided A-scans: work in tiles of TILE neighbours along the fast lateral axis.
+    const TILE: usize = 16;
+    let f = vol.fast_lateral_axis();
+    let (n_fast, n_slow) = if f == 0 { (nx, ny) } else { (ny, nx) };
+    let tiles_per_line = n_fast.div_ceil(TILE);
+    let tiles: Vec<Vec<Option<Echo>>> = (0..n_slow * tiles_per_line)
         .into_par_iter()
-        .map_init(Vec::new, |scratch, a| {
-            let col = vol.ascan(a / ny, a % ny, scratch);
-            echo_in(col, dz, threshold, quiet, stats.floor, shadow_len, max_run)
+        .map_init(Vec::new, |scratch, t| {
+            let (slow, f0) = (t / tiles_per_line, (t % tiles_per_line) * TILE);
+            let len = TILE.min(n_fast - f0);
+            let (i, j) = if f == 0 { (f0, slow) } else { (slow, f0) };
+            vol.gather_tile(i, j, len, scratch);
+            scratch.chunks(nz).map(one).collect::<Result<Vec<_>, ()>>()
         })
-        .collect()
+        .collect::<Result<Vec<_>, ()>>()
+        .ok()?;
+    let mut out = vec![None; nx * ny];
+    for (t, tile) in tiles.into_iter().enumerate() {
+        let (slow, f0) = (t / tiles_per_line, (t % tiles_per_line) * TILE);
+        for (m, e) in tile.into_iter().enumerate() {
+            let (i, j) = if f == 0 {
+                (f0 + m, slow)
+            } else {
+                (slow, f0 + m)
+            };
+            out[i * ny + j] = e;
+        }
+    }
+    Some(out)
+}
+
+/// Whether every sample is finite: an exponent-bits test folded with OR, which vectorises.
+#[inline]
+fn all_finite(col: &[f32]) -> bool {
+    col.iter().fold(0u32, |acc, v| {
+        acc | u32::from(v.to_bits() & 0x7F80_0000 == 0x7F80_0000)
+    }) == 0
+}
+
+/// Index of the deepest sample at or above `threshold`, scanning 16 samples at a time.
+#[inline]
+fn deepest_at_least(col: &[f32], threshold: f32) -> Option<usize> {
+    let mut end = col.len();
+    while end > 0 {
+        let start = end.saturating_sub(16);
+        let chunk = &col[start..end];
+        if chunk.iter().fold(false, |acc, &v| acc | (v >= threshold)) {
+            return chunk
+                .iter()
+                .rposition(|&v| v >= threshold)
+                .map(|k| start + k);
+        }
+        end = start;
+    }
+    None
 }
 
 /// The echo of one A-scan (see the module documentation).
@@ -59,15 +137,18 @@ fn echo_in(
     shadow_len: usize,
     max_run: usize,
 ) -> Option<Echo> {
-    let last = col.iter().rposition(|&v| v >= threshold)?;
+    let last = deepest_at_least(col, threshold)?;
     // Shadow test, two voxels below the echo's end (the point spread's tail).
     let start = (last + 3).min(col.len());
     let end = (start + shadow_len).min(col.len());
-    if end - start >= 4 {
-        let loud = col[start..end].iter().filter(|&&v| v > quiet).count();
-        if loud as f64 > SHADOW_MAX_FRACTION * (end - start) as f64 {
-            return None;
-        }
+    // An echo too near the bottom to show its shadow is not taken (tissue cut by the end of
+    // the depth range would otherwise pass).
+    if end - start < shadow_len.min(8) {
+        return None;
+    }
+    let loud = col[start..end].iter().filter(|&&v| v > quiet).count();
+    if loud as f64 > SHADOW_MAX_FRACTION * (end - start) as f64 {
+        return None;
     }
     // The run of strong voxels ending at `last`.
     let mut top = last;
@@ -96,16 +177,28 @@ fn echo_in(
         }
     } else {
         let den = f64::from(prev) - 2.0 * f64::from(peak) + f64::from(next);
-        let off = if den < 0.0 { 0.5 * f64::from(prev - next) / den } else { 0.0 };
+        let off = if den < 0.0 {
+            0.5 * f64::from(prev - next) / den
+        } else {
+            0.0
+        };
         k as f64 + off.clamp(-0.5, 0.5)
     };
-    Some(Echo { z_um: pos * dz, peak })
+    Some(Echo {
+        z_um: pos * dz,
+        peak,
+    })
 }
 
 /// Labels 8-connected components of echoes on the A-scan grid; neighbours connect when their
 /// depths differ by at most `max_jump_um`. Returns the members of the largest component and
 /// the number of components.
-pub fn largest_component(echoes: &[Option<Echo>], nx: usize, ny: usize, max_jump_um: f64) -> (Vec<usize>, usize) {
+pub fn largest_component(
+    echoes: &[Option<Echo>],
+    nx: usize,
+    ny: usize,
+    max_jump_um: f64,
+) -> (Vec<usize>, usize) {
     let mut parent: Vec<u32> = (0..echoes.len() as u32).collect();
     fn find(p: &mut [u32], mut a: usize) -> usize {
         while p[a] as usize != a {
@@ -146,8 +239,8 @@ pub fn largest_component(echoes: &[Option<Echo>], nx: usize, ny: usize, max_jump
     }
     let mut size = vec![0u32; echoes.len()];
     let mut n_components = 0;
-    for a in 0..echoes.len() {
-        if echoes[a].is_some() {
+    for (a, e) in echoes.iter().enumerate() {
+        if e.is_some() {
             let r = find(&mut parent, a);
             if size[r] == 0 {
                 n_components += 1;

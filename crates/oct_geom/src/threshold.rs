@@ -37,17 +37,31 @@ pub struct NoiseStats {
 /// Estimates the noise floor from a regular subsample of A-scans.
 pub fn noise_stats(vol: &VolumeView<'_>) -> NoiseStats {
     let [nx, ny, _] = vol.shape();
-    let step = ((nx * ny) as f64 / SAMPLED_ASCANS as f64).sqrt().max(1.0) as usize;
     let mut sample = Vec::new();
     let mut scratch = Vec::new();
-    let mut i = step / 2;
-    while i < nx {
-        let mut j = step / 2;
-        while j < ny {
-            sample.extend_from_slice(vol.ascan(i, j, &mut scratch));
-            j += step;
+    if vol.z_contiguous() {
+        let step = ((nx * ny) as f64 / SAMPLED_ASCANS as f64).sqrt().max(1.0) as usize;
+        for i in (step / 2..nx).step_by(step) {
+            for j in (step / 2..ny).step_by(step) {
+                sample.extend_from_slice(vol.ascan(i, j, &mut scratch));
+            }
         }
-        i += step;
+    } else {
+        // Tiles of 16 neighbouring A-scans, read row by row along the fast lateral axis.
+        let tiles = (SAMPLED_ASCANS / 16).max(1);
+        let step = ((nx * ny) as f64 / tiles as f64).sqrt().max(1.0) as usize;
+        let f = vol.fast_lateral_axis();
+        for i in (step / 2..nx).step_by(step) {
+            for j in (step / 2..ny).step_by(step) {
+                let len = if f == 0 {
+                    16.min(nx - i)
+                } else {
+                    16.min(ny - j)
+                };
+                vol.gather_tile(i, j, len, &mut scratch);
+                sample.extend_from_slice(&scratch);
+            }
+        }
     }
     stats_of(&sample)
 }
@@ -56,10 +70,17 @@ pub fn noise_stats(vol: &VolumeView<'_>) -> NoiseStats {
 pub fn stats_of(sample: &[f32]) -> NoiseStats {
     let (lo, hi) = sample
         .iter()
-        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
     if sample.is_empty() || hi <= lo {
         let v = if sample.is_empty() { 0.0 } else { lo };
-        return NoiseStats { floor: v, spread: 0.0, threshold: f32::INFINITY, max: v };
+        return NoiseStats {
+            floor: v,
+            spread: 0.0,
+            threshold: f32::INFINITY,
+            max: v,
+        };
     }
     let width = (hi - lo) / BINS as f32;
     let mut hist = vec![0u32; BINS];
@@ -69,9 +90,14 @@ pub fn stats_of(sample: &[f32]) -> NoiseStats {
     }
     // Mode of the histogram smoothed over 5 bins (speckle makes single bins noisy).
     let smooth = |b: usize| -> u64 {
-        hist[b.saturating_sub(2)..(b + 3).min(BINS)].iter().map(|&c| u64::from(c)).sum()
+        hist[b.saturating_sub(2)..(b + 3).min(BINS)]
+            .iter()
+            .map(|&c| u64::from(c))
+            .sum()
     };
-    let mode_bin = (0..BINS).max_by_key(|&b| (smooth(b), std::cmp::Reverse(b))).unwrap_or(0);
+    let mode_bin = (0..BINS)
+        .max_by_key(|&b| (smooth(b), std::cmp::Reverse(b)))
+        .unwrap_or(0);
     let floor = lo + (mode_bin as f32 + 0.5) * width;
     // 5th percentile from the cumulative histogram.
     let target = (sample.len() as f64 * 0.05).ceil() as u64;
@@ -88,5 +114,10 @@ pub fn stats_of(sample: &[f32]) -> NoiseStats {
     // A noise-free (e.g. binary) background has no spread: fall back to 2 % of the range
     // above the floor, so that anything clearly brighter than the background is an echo.
     let spread = (floor - q05).max(0.02 * (hi - floor)).max(1e-6 * (hi - lo));
-    NoiseStats { floor, spread, threshold: floor + SPREADS_ABOVE_NOISE * spread, max: hi }
+    NoiseStats {
+        floor,
+        spread,
+        threshold: floor + SPREADS_ABOVE_NOISE * spread,
+        max: hi,
+    }
 }

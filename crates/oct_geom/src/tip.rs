@@ -76,23 +76,32 @@ pub struct TipResult {
 /// Errors: [`OctError::Value`] for non-finite samples; [`OctError::ToolNotFound`] when no
 /// tool-like echo surface is present.
 pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult> {
-    if !vol.all_finite() {
-        return Err(OctError::Value { name: "volume", reason: "contains NaN or infinite samples".into() });
-    }
+    let nonfinite = || OctError::Value {
+        name: "volume",
+        reason: "contains NaN or infinite samples".into(),
+    };
     let stats = noise_stats(vol);
+    if !stats.floor.is_finite() || !stats.spread.is_finite() {
+        return Err(nonfinite());
+    }
     let threshold = match opts.threshold {
         Some(t) if !t.is_finite() => {
-            return Err(OctError::Value { name: "threshold", reason: format!("expected a finite level, got {t}") })
+            return Err(OctError::Value {
+                name: "threshold",
+                reason: format!("expected a finite level, got {t}"),
+            })
         }
         Some(t) => t,
         None => stats.threshold,
     };
     if threshold > stats.max && opts.threshold.is_none() {
-        return Err(OctError::ToolNotFound { reason: "the volume is flat: nothing rises above its noise floor".into() });
+        return Err(OctError::ToolNotFound {
+            reason: "the volume is flat: nothing rises above its noise floor".into(),
+        });
     }
     let [nx, ny, nz] = vol.shape();
     let [dx, dy, dz] = vol.voxel_um();
-    let echoes = find_echoes(vol, &stats, threshold);
+    let echoes = find_echoes(vol, &stats, threshold).ok_or_else(nonfinite)?;
     let n_echoes = echoes.iter().filter(|e| e.is_some()).count();
     let jump = 3.0 * dx.max(dy) + 2.0 * dz;
     let (members, n_components) = largest_component(&echoes, nx, ny, jump);
@@ -113,10 +122,15 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
         let z = echoes[a].map_or(0.0, |e| e.z_um);
         points.push([i as f64 * dx, j as f64 * dy, z]);
         let kz = z / dz;
-        at_edge.push(i <= 1 || j <= 1 || i + 2 >= nx || j + 2 >= ny || kz <= 1.5 || kz >= nz as f64 - 2.5);
+        at_edge.push(
+            i <= 1 || j <= 1 || i + 2 >= nx || j + 2 >= ny || kz <= 1.5 || kz >= nz as f64 - 2.5,
+        );
     }
     let p = pca(&points)?;
-    let fit_opts = FitOptions { radius_prior: opts.radius_prior_um, axis_hint: Some(p.axes.row(0).transpose().into()) };
+    let fit_opts = FitOptions {
+        radius_prior: opts.radius_prior_um,
+        axis_hint: Some(p.axes.row(0).transpose().into()),
+    };
     let cyl = fit_cylinder(&points, &fit_opts)?;
     let mut axis = cyl.axis;
     let mut s: Vec<(f64, bool, f64)> = points
@@ -127,14 +141,24 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
         .map(|((q, _), &e)| ((Vector3::from(*q) - cyl.point).dot(&axis), e, q[2]))
         .collect();
     if s.len() < MIN_POINTS {
-        return Err(OctError::ToolNotFound { reason: format!("only {} points fit a cylinder", s.len()) });
+        return Err(OctError::ToolNotFound {
+            reason: format!("only {} points fit a cylinder", s.len()),
+        });
     }
     s.sort_by(|a, b| a.0.total_cmp(&b.0));
     let (lo, hi) = (s[0].0, s[s.len() - 1].0);
     let band = 3.0 * dx.max(dy);
     let touches = |from_hi: bool| -> (bool, f64) {
-        let sel: Vec<&(f64, bool, f64)> =
-            s.iter().filter(|t| if from_hi { t.0 >= hi - band } else { t.0 <= lo + band }).collect();
+        let sel: Vec<&(f64, bool, f64)> = s
+            .iter()
+            .filter(|t| {
+                if from_hi {
+                    t.0 >= hi - band
+                } else {
+                    t.0 <= lo + band
+                }
+            })
+            .collect();
         let z = sel.iter().map(|t| t.2).sum::<f64>() / sel.len().max(1) as f64;
         (sel.iter().any(|t| t.1), z)
     };
@@ -153,7 +177,11 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
     let pixel = dx.max(dy);
     let mut tip_s = s[s.len() - 1].0;
     for k in (0..s.len()).rev() {
-        let behind = s[..=k].iter().rev().take_while(|t| t.0 >= s[k].0 - pixel).count();
+        let behind = s[..=k]
+            .iter()
+            .rev()
+            .take_while(|t| t.0 >= s[k].0 - pixel)
+            .count();
         if behind >= TIP_SUPPORT {
             tip_s = s[k].0;
             break;

@@ -7,16 +7,16 @@
 
 /// Depth bands below the inner limiting membrane: (bottom of the band in µm, reflectivity).
 const BANDS: [(f64, f64); 11] = [
-    (15.0, 0.50),  // inner limiting membrane and nerve-fibre layer
-    (100.0, 0.25), // ganglion cell and inner plexiform layers
-    (140.0, 0.08), // inner nuclear layer
-    (170.0, 0.20), // outer plexiform layer
-    (240.0, 0.04), // outer nuclear layer
-    (250.0, 0.10), // external limiting membrane
-    (265.0, 0.60), // ellipsoid zone
-    (280.0, 0.20), // interdigitation zone
-    (300.0, 1.00), // retinal pigment epithelium / Bruch's membrane
-    (520.0, 0.40), // choroid
+    (15.0, 0.50),          // inner limiting membrane and nerve-fibre layer
+    (100.0, 0.25),         // ganglion cell and inner plexiform layers
+    (140.0, 0.08),         // inner nuclear layer
+    (170.0, 0.20),         // outer plexiform layer
+    (240.0, 0.04),         // outer nuclear layer
+    (250.0, 0.10),         // external limiting membrane
+    (265.0, 0.60),         // ellipsoid zone
+    (280.0, 0.20),         // interdigitation zone
+    (300.0, 1.00),         // retinal pigment epithelium / Bruch's membrane
+    (520.0, 0.40),         // choroid
     (f64::INFINITY, 0.25), // sclera
 ];
 
@@ -58,6 +58,20 @@ impl Tissue {
             .find(|(bottom, _)| depth_um < *bottom)
             .map_or(0.25, |b| b.1);
         self.rpe_intensity * band * (-2.0 * self.attenuation_per_um * depth_um).exp()
+    }
+
+    /// Mean intensity at `depth_um` below the surface, given the attenuation already applied
+    /// (`transmission(depth_um)`); lets a renderer update the attenuation incrementally.
+    #[inline]
+    pub fn intensity_attenuated(&self, depth_um: f64, transmission: f64) -> f64 {
+        if depth_um < 0.0 {
+            return 0.0;
+        }
+        let band = BANDS
+            .iter()
+            .find(|(bottom, _)| depth_um < *bottom)
+            .map_or(0.25, |b| b.1);
+        self.rpe_intensity * band * transmission
     }
 
     /// The round-trip transmission of `depth_um` of tissue (1 above the surface).

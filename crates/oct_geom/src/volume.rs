@@ -48,7 +48,9 @@ impl<'a> VolumeView<'a> {
                 .and_then(|s| acc.checked_add(s))
         });
         let n: usize = shape.iter().product();
-        let ok = matches!(last, Some(l) if l < data.len()) && data.len() >= n && no_alias(shape, strides);
+        let ok = matches!(last, Some(l) if l < data.len())
+            && data.len() >= n
+            && no_alias(shape, strides);
         if !ok {
             return Err(OctError::Shape {
                 name: "volume",
@@ -56,7 +58,12 @@ impl<'a> VolumeView<'a> {
                 got: format!("{} samples", data.len()),
             });
         }
-        Ok(Self { data, shape, strides, voxel_um })
+        Ok(Self {
+            data,
+            shape,
+            strides,
+            voxel_um,
+        })
     }
 
     /// Wraps a C-ordered (x, y, z) buffer (z fastest): the fast path.
@@ -92,6 +99,33 @@ impl<'a> VolumeView<'a> {
             scratch.clear();
             scratch.extend((0..nz).map(|k| self.data[base + k * self.strides[2]]));
             scratch
+        }
+    }
+
+    /// The lateral axis (0 = x, 1 = y) along which neighbouring A-scans are closest in memory.
+    pub fn fast_lateral_axis(&self) -> usize {
+        usize::from(self.strides[1] < self.strides[0])
+    }
+
+    /// Whether each A-scan is one contiguous run of memory (the fast path).
+    pub fn z_contiguous(&self) -> bool {
+        self.strides[2] == 1 || self.shape[2] == 1
+    }
+
+    /// Gathers `len` A-scans that are neighbours along the fast lateral axis, starting at
+    /// lateral index (i, j), into `out` (A-scan after A-scan, `len * nz` samples). Reading
+    /// them together turns an x-fastest layout's strided A-scans into contiguous row reads.
+    pub fn gather_tile(&self, i: usize, j: usize, len: usize, out: &mut Vec<f32>) {
+        let f = self.fast_lateral_axis();
+        let (sf, sz, nz) = (self.strides[f], self.strides[2], self.shape[2]);
+        let base = i * self.strides[0] + j * self.strides[1];
+        out.clear();
+        out.resize(len * nz, 0.0);
+        for k in 0..nz {
+            let row = base + k * sz;
+            for m in 0..len {
+                out[m * nz + k] = self.data[row + m * sf];
+            }
         }
     }
 

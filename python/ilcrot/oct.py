@@ -1,0 +1,510 @@
+"""OCT volumes: needle-tip extraction, cylinder fit, PCA, registration, files, forward model.
+
+The paper's pipeline (*Kinematic Loop Implementation*): the volume is binarized, cleaned,
+turned into a point cloud, the shaft's centre line is found by PCA, a cylinder is fitted with
+outliers removed, and the farthest point projected onto the centre line is the tip. Here:
+
+1. **Threshold** (automatic unless given). Most voxels of a tool scan are noise, so the mode
+   of the volume's histogram is the noise floor whatever the gain, and mode minus 5th
+   percentile is the noise's spread whatever the scanner (12.9 dB for unaveraged speckle,
+   1.64 sigma for averaged, Gaussian-in-dB noise). A *strong echo* is at least two spreads
+   above the mode (25.8 dB for unaveraged noise, which noise exceeds with probability e^-380).
+   Tissue may pass it too: unlike a global Otsu, nothing here lets bright tissue move it.
+2. **Tool echoes**: per A-scan, the deepest strong echo must have a *shadow* beneath it (in
+   the next 100 µm at most 25 % of voxels one spread above the floor): metal is opaque,
+   tissue fades gradually. Its depth is sub-voxel (parabola vertex in dB, which is exact for
+   the Gaussian point spread; half-level crossing on a plateau such as a solid object).
+3. **Noise removal**: the largest 8-connected surface of echoes on the A-scan grid.
+4. **Point cloud in µm** (x = i dx, y = j dy, z = echo depth) before any PCA, as voxels are
+   anisotropic; **PCA** gives the shaft's direction.
+5. **Robust cylinder fit** on the visible (at most 180°) arc: Gauss-Newton on the geometric
+   distance with Tukey reweighting, started from the PCA axis; optional radius prior.
+6. **Tip**: the far end of the inliers along the axis (the farthest position with at least 3
+   inliers within one lateral pixel behind it, so a stray voxel cannot move it), projected
+   onto the centre line. The axis points from the shaft (the end cut by the volume's lateral
+   boundary) to the tip; if neither or both ends touch the boundary, the deeper end is the tip.
+
+Units: µm on the OCT side. Volumes are (nx, ny, nz) arrays indexed (x, y, z), z the depth
+(growing away from the objective); voxel (i, j, k) sits at (i*dx, j*dy, k*dz) µm. Any real
+dtype is cast to float32; any memory order is read in place when it is a permutation of a
+dense buffer (z-contiguous memory, as C-ordered (x, y, z) arrays and Thorlabs data, is the
+fast path, one contiguous A-scan at a time).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import xml.etree.ElementTree as ET
+import zipfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ilcrot import _core
+
+ToolNotFound = _core.ToolNotFound
+TipResult = _core.TipResult
+Cylinder = _core.Cylinder
+Rigid = _core.Rigid
+
+__all__ = [
+    "Cylinder",
+    "Rigid",
+    "Scan",
+    "SimulatedScan",
+    "TipResult",
+    "ToolNotFound",
+    "extract_tip",
+    "fit_cylinder",
+    "load_volume",
+    "pca",
+    "register",
+    "register_oct_to_robot",
+    "save_oct",
+    "simulate_volume",
+]
+
+
+# --- argument checks ------------------------------------------------------------------------
+
+
+def _vec3(value: ArrayLike, name: str, *, positive: bool = False) -> tuple[float, float, float]:
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "biuf":
+        raise TypeError(f"{name}: expected 3 real numbers, got dtype {arr.dtype}")
+    arr = arr.astype(np.float64)
+    if arr.shape != (3,):
+        raise ValueError(f"{name}: expected shape (3,), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite values, got {arr.tolist()}")
+    if positive and not np.all(arr > 0):
+        raise ValueError(f"{name}: expected positive values, got {arr.tolist()}")
+    return (float(arr[0]), float(arr[1]), float(arr[2]))
+
+
+def _points(points: ArrayLike, name: str) -> NDArray[np.float64]:
+    arr = np.asarray(points)
+    if arr.dtype.kind not in "biuf":
+        raise TypeError(f"{name}: expected real points, got dtype {arr.dtype}")
+    if arr.ndim != 2 or arr.shape[1] != 3:
+        raise ValueError(f"{name}: expected points of shape (N, 3), got {arr.shape}")
+    if arr.shape[0] == 0:
+        raise ValueError(f"{name}: expected at least one point, got shape {arr.shape}")
+    arr = np.ascontiguousarray(arr, dtype=np.float64)
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: points must be finite (found NaN or infinity)")
+    return arr
+
+
+def _volume(volume: ArrayLike) -> NDArray[np.float32]:
+    arr = np.asarray(volume)
+    if arr.dtype.kind not in "biuf":
+        raise TypeError(f"volume: expected a real array castable to float32, got dtype {arr.dtype}")
+    if arr.ndim != 3:
+        raise ValueError(f"volume: expected a 3-D array (nx, ny, nz), got shape {arr.shape}")
+    if arr.size == 0:
+        raise ValueError(f"volume: expected a non-empty volume, got shape {arr.shape}")
+    # astype keeps the memory order (order="K") and does not copy float32 input.
+    return arr.astype(np.float32, copy=False)
+
+
+def _prior(value: tuple[float, float] | None, name: str) -> tuple[float, float] | None:
+    if value is None:
+        return None
+    try:
+        mean, sigma = (float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{name}: expected (mean, sigma), got {value!r}") from exc
+    if not (math.isfinite(mean) and mean > 0 and math.isfinite(sigma) and sigma > 0):
+        raise ValueError(f"{name}: expected positive finite (mean, sigma), got {value!r}")
+    return (mean, sigma)
+
+
+# --- geometry -------------------------------------------------------------------------------
+
+
+def extract_tip(
+    volume: ArrayLike,
+    voxel_um: ArrayLike,
+    threshold: float | None = None,
+    *,
+    radius_prior_um: tuple[float, float] | None = None,
+) -> TipResult:
+    """Find the needle tip in an OCT volume.
+
+    Parameters
+    ----------
+    volume : array_like, shape (nx, ny, nz)
+        Intensities in dB (any monotone scale works), indexed (x, y, z), z the depth.
+    voxel_um : array_like, shape (3,)
+        Voxel size (dx, dy, dz) in µm.
+    threshold : float, optional
+        Strong-echo level in the volume's units; by default two noise spreads above the noise
+        floor's mode (see the module documentation).
+    radius_prior_um : (mean, sigma), optional
+        Prior on the shaft radius in µm, for scans that see only a narrow arc.
+
+    Returns
+    -------
+    TipResult
+        ``tip_um`` (3,), ``axis`` (3,) unit from shaft to tip, ``radius_um``, ``n_points``,
+        ``residual_um`` and quality figures (``inlier_fraction``, ``threshold``,
+        ``noise_floor``, ``noise_spread``, ``arc_deg``, ``length_um``, ``n_components``,
+        ``component_fraction``, ``shaft_at_boundary``) so a caller can refuse a bad scan.
+
+    Raises
+    ------
+    ToolNotFound
+        No tool-like echo surface is visible (a ``ValueError``).
+    ValueError
+        NaN or infinite samples, an empty or non-3-D volume, a bad voxel size.
+    """
+    vol = _volume(volume)
+    vox = _vec3(voxel_um, "voxel_um", positive=True)
+    thr = None
+    if threshold is not None:
+        thr = float(threshold)
+        if not math.isfinite(thr):
+            raise ValueError(f"threshold: expected a finite level, got {threshold!r}")
+    return _core.oct_extract_tip(vol, vox, thr, _prior(radius_prior_um, "radius_prior_um"))
+
+
+def fit_cylinder(
+    points: ArrayLike,
+    *,
+    radius_prior: tuple[float, float] | None = None,
+    axis_hint: ArrayLike | None = None,
+) -> Cylinder:
+    """Robust least-squares cylinder through points, built for partial arcs.
+
+    Minimises the geometric distance ``|(p - c) x a| - R`` by Gauss-Newton with Tukey's
+    biweight (MAD scale), started from each principal axis with a least-median circle.
+
+    Parameters
+    ----------
+    points : array_like, shape (N, 3)
+        At least 6 points, any consistent unit (µm in practice).
+    radius_prior : (mean, sigma), optional
+        Prior on the radius, in the points' unit.
+    axis_hint : array_like, shape (3,), optional
+        An approximate axis to start from as well.
+
+    Returns
+    -------
+    Cylinder
+        ``point`` (on the axis, nearest the inliers' centroid), ``axis`` (unit, largest
+        component positive), ``radius``, ``rms`` (inliers' RMS residual), ``scale``,
+        ``arc_deg`` and ``inliers``: a boolean mask of shape (N,), True within 3 robust
+        scales of the surface.
+    """
+    pts = _points(points, "points")
+    if pts.shape[0] < 6:
+        raise ValueError(f"points: expected at least 6 points of shape (N, 3), got {pts.shape}")
+    hint = None if axis_hint is None else _vec3(axis_hint, "axis_hint")
+    return _core.oct_fit_cylinder(pts, _prior(radius_prior, "radius_prior"), hint)
+
+
+def pca(points: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Principal component analysis of a point cloud.
+
+    Returns ``(mean (3,), axes (3, 3), variances (3,))``: the rows of ``axes`` are unit
+    principal directions by falling variance, a right-handed frame (the first two have their
+    largest-magnitude component positive, the third is their cross product), and
+    ``cov = axes.T @ diag(variances) @ axes`` with the unbiased covariance (as ``np.cov``).
+    """
+    pts = _points(points, "points")
+    if pts.shape[0] < 2:
+        raise ValueError(f"points: expected at least 2 points of shape (N, 3), got {pts.shape}")
+    mean, axes, variances = _core.oct_pca(pts)
+    return mean, axes, variances
+
+
+def register(src: ArrayLike, dst: ArrayLike) -> Rigid:
+    """Rigid registration of corresponding points: ``dst ~ src @ R.T + t``.
+
+    Kabsch / Umeyama with the reflection guard: ``rotation`` is always proper (det +1), even
+    for mirrored data (which then shows as a large ``rms``). Needs at least 3 non-collinear
+    point pairs.
+    """
+    s, d = _points(src, "src"), _points(dst, "dst")
+    if s.shape != d.shape:
+        raise ValueError(f"dst: expected the shape of src {s.shape}, got {d.shape}")
+    return _core.oct_register(s, d)
+
+
+def register_oct_to_robot(points_um: ArrayLike, points_mm: ArrayLike) -> Rigid:
+    """The OCT-to-robot registration, the one place where µm meets mm.
+
+    From tip positions measured by the OCT (``points_um``, µm, scan frame) and the same tips
+    in the robot frame (``points_mm``, mm), returns the transform with
+    ``p_mm ~ 1e-3 * p_um @ R.T + t_mm``; ``.apply(points_um)`` maps OCT points to robot mm,
+    ``.rms`` is in mm and ``.scale`` is 1e-3.
+    """
+    s, d = _points(points_um, "points_um"), _points(points_mm, "points_mm")
+    if s.shape != d.shape:
+        raise ValueError(f"points_mm: expected the shape of points_um {s.shape}, got {d.shape}")
+    return _core.oct_register_oct_to_robot(s, d)
+
+
+# --- forward model --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SimulatedScan:
+    """A rendered volume with the truth it was rendered from."""
+
+    volume: NDArray[np.float32]
+    """float32 dB, shape (nx, ny, nz), 0 dB = mean noise intensity."""
+    voxel_um: NDArray[np.float64]
+    """Voxel size (dx, dy, dz), µm."""
+    tip_um: NDArray[np.float64]
+    """True tip: centre-line point at the needle's farthest axial extent, µm."""
+    axis: NDArray[np.float64]
+    """True unit axis, shaft to tip."""
+    radius_um: float
+    """True shaft radius, µm."""
+
+
+def simulate_volume(
+    tip_um: ArrayLike,
+    axis: ArrayLike,
+    *,
+    radius_um: float = 150.0,
+    shape: tuple[int, int, int] = (128, 128, 256),
+    voxel_um: ArrayLike = (8.0, 8.0, 4.0),
+    seed: int = 0,
+    bevel_deg: float = 90.0,
+    bevel_roll_deg: float = 0.0,
+    tissue_gain: float = 1.0,
+    tool_gain: float = 1.0,
+    tissue_surface_um: float | None = None,
+    noise_floor_db: float = 0.0,
+    tool_db: float = 50.0,
+    tissue_db: float = 28.0,
+    center_nm: float = 1060.0,
+    bandwidth_nm: float = 100.0,
+    tool_diffuse_fraction: float = 0.3,
+    curvature_radius_um: float = 12_000.0,
+    attenuation_per_mm: float = 1.5,
+) -> SimulatedScan:
+    """Render a spectral-domain OCT volume of a needle over layered retina.
+
+    Per A-scan the beam (along +z) is cast against the meshed needle (parry); the first
+    surface met gives a specular echo with the source's axial point spread (Gaussian, FWHM
+    ``(2 ln 2 / pi) center^2 / bandwidth``, 4.96 µm for 1060 / 100 nm) and partly developed
+    speckle; beneath the metal only noise returns (the shadow); the retina (bands down to the
+    RPE at ~300 µm, choroid, sclera, attenuated) has fully developed speckle; the noise floor
+    is exponential in intensity; everything is log-compressed to dB. Same seed, same bits,
+    whatever the number of threads.
+
+    Parameters
+    ----------
+    tip_um : array_like (3,)
+        Tip in the scan frame (µm): the centre-line point at the needle's farthest extent.
+    axis : array_like (3,)
+        Direction from shaft to tip (normalised here); +z points into the eye.
+    radius_um : float
+        Shaft radius (µm).
+    shape, voxel_um
+        Volume shape (nx, ny, nz) and voxel size (dx, dy, dz) in µm.
+    seed : int
+        Seed of every random draw (>= 0).
+    bevel_deg : float
+        Angle between the tip face and the axis, in (0, 90]; 90 is a flat, square-cut tip.
+    bevel_roll_deg : float
+        Where the bevel's sharp point sits about the axis: 0 facing the objective, 180 below.
+    tissue_gain, tool_gain : float
+        Linear intensity multipliers of the tissue's and the needle's signal (3 and 1/3: 3x
+        brighter tissue, 3x dimmer tool).
+    tissue_surface_um : float, optional
+        Depth of the retinal surface at the scan's lateral centre; default 60 % of the depth
+        range.
+    noise_floor_db : float
+        Mean noise intensity in dB (an overall gain offset of the volume).
+    tool_db, tissue_db : float
+        Needle echo at normal incidence and RPE intensity, dB above the noise floor.
+    center_nm, bandwidth_nm : float
+        Source centre wavelength and bandwidth (FWHM), nm.
+    tool_diffuse_fraction : float
+        Share of the metal's echo power that is diffuse (partly developed speckle), 0..1.
+    curvature_radius_um : float
+        Fundus radius of curvature; the surface rises towards the objective off centre.
+    attenuation_per_mm : float
+        Tissue attenuation coefficient (1/mm); the round trip costs ``exp(-2 mu d)``.
+    """
+    tip = _vec3(tip_um, "tip_um")
+    ax = np.asarray(_vec3(axis, "axis"))
+    norm = float(np.linalg.norm(ax))
+    if norm < 1e-12:
+        raise ValueError("axis: expected a non-zero direction")
+    ax = ax / norm
+    shp = tuple(int(s) for s in np.asarray(shape).ravel())
+    if len(shp) != 3 or min(shp) < 1:
+        raise ValueError(f"shape: expected three positive sizes (nx, ny, nz), got {shape!r}")
+    vox = _vec3(voxel_um, "voxel_um", positive=True)
+    if not isinstance(seed, (int, np.integer)) or int(seed) < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    if not (math.isfinite(radius_um) and radius_um > 0):
+        raise ValueError(f"radius_um: expected a positive finite radius, got {radius_um!r}")
+    volume = _core.oct_simulate_volume(
+        tip, tuple(ax.tolist()), float(radius_um), shp, vox, int(seed), float(bevel_deg),
+        float(bevel_roll_deg), float(tissue_gain), float(tool_gain),
+        None if tissue_surface_um is None else float(tissue_surface_um), float(noise_floor_db),
+        float(tool_db), float(tissue_db), float(center_nm), float(bandwidth_nm),
+        float(tool_diffuse_fraction), float(curvature_radius_um), float(attenuation_per_mm),
+    )  # fmt: skip
+    return SimulatedScan(volume, np.asarray(vox), np.asarray(tip), ax, float(radius_um))
+
+
+# --- files ----------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Scan:
+    """A volume read from a file."""
+
+    volume: NDArray[np.float32]
+    """float32, shape (nx, ny, nz), indexed (x, y, z), z the depth."""
+    voxel_um: NDArray[np.float64]
+    """Voxel size (dx, dy, dz), µm."""
+    path: str
+    """The file it came from."""
+
+
+def _bad(path: str | os.PathLike[str], why: str) -> ValueError:
+    return ValueError(f"{os.fspath(path)}: {why}")
+
+
+def _read_oct(path: Path) -> tuple[NDArray[np.float32], tuple[float, float, float]]:
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = zf.namelist()
+            header = next((n for n in names if n.replace("\\", "/").split("/")[-1] == "Header.xml"), None)
+            if header is None:
+                raise _bad(path, "not a Thorlabs .oct file: the archive holds no Header.xml")
+            root = ET.fromstring(zf.read(header))
+            files = root.findall(".//DataFiles/DataFile")
+            entry = next((f for f in files if (f.text or "").strip().endswith("Intensity.data")), None)
+            if entry is None:
+                raise _bad(path, "Header.xml lists no DataFile ending in Intensity.data")
+            want = (entry.text or "").strip().replace("\\", "/")
+            member = next((n for n in names if n.replace("\\", "/") == want), None)
+            if member is None:
+                raise _bad(path, f"the archive lacks the member {entry.text!r} named by Header.xml")
+            attr = entry.attrib
+            try:
+                nz, nx, ny = (int(attr[k]) for k in ("SizeZ", "SizeX", "SizeY"))
+                rz, rx, ry = (float(attr[k]) for k in ("RangeZ", "RangeX", "RangeY"))
+                bpp = int(attr.get("BytesPerPixel", "4"))
+            except (KeyError, ValueError) as exc:
+                raise _bad(path, f"DataFile attributes are missing or malformed ({exc})") from exc
+            if bpp != 4 or min(nz, nx, ny) < 1:
+                raise _bad(path, f"expected float32 data (BytesPerPixel 4) and positive sizes, got {attr}")
+            raw = zf.read(member)
+    except zipfile.BadZipFile as exc:
+        raise _bad(path, f"not a valid .oct (zip) archive: {exc}") from exc
+    except ET.ParseError as exc:
+        raise _bad(path, f"Header.xml is not valid XML: {exc}") from exc
+    except (EOFError, zipfile.LargeZipFile, RuntimeError) as exc:
+        raise _bad(path, f"the archive is corrupt: {exc}") from exc
+    need = nz * nx * ny * 4
+    if len(raw) != need:
+        raise _bad(path, f"Intensity.data holds {len(raw)} bytes, expected {need} ({nz}x{nx}x{ny} float32): truncated?")
+    data = np.frombuffer(raw, dtype="<f4").reshape((nz, nx, ny), order="F")
+    # (z, x, y) -> (x, y, z), keeping Z fastest in memory (the extraction's fast path).
+    volume = np.array(data.transpose(1, 2, 0), dtype=np.float32, order="K")
+    voxel = (1000.0 * rx / nx, 1000.0 * ry / ny, 1000.0 * rz / nz)
+    return volume, voxel
+
+
+def save_oct(path: str | os.PathLike[str], volume: ArrayLike, voxel_um: ArrayLike, *, separator: str = "\\") -> None:
+    """Write a volume as a Thorlabs-style ``.oct`` archive (``Header.xml`` + ``Intensity.data``).
+
+    ``separator`` is the member-name separator written into the archive and header
+    (``"\\\\"`` as ThorImage on Windows, or ``"/"``); :func:`load_volume` reads both.
+    """
+    vol = _volume(volume)
+    vox = _vec3(voxel_um, "voxel_um", positive=True)
+    if separator not in ("\\", "/"):
+        raise ValueError(f"separator: expected '\\\\' or '/', got {separator!r}")
+    nx, ny, nz = vol.shape
+    member = f"data{separator}Intensity.data"
+    root = ET.Element("Ocity")
+    files = ET.SubElement(root, "DataFiles")
+    entry = ET.SubElement(files, "DataFile", {
+        "Type": "Real", "SizeZ": str(nz), "SizeX": str(nx), "SizeY": str(ny),
+        "RangeZ": repr(nz * vox[2] / 1000.0), "RangeX": repr(nx * vox[0] / 1000.0),
+        "RangeY": repr(ny * vox[1] / 1000.0), "BytesPerPixel": "4",
+    })  # fmt: skip
+    entry.text = member
+    data = np.asarray(vol.transpose(2, 0, 1), dtype="<f4").tobytes(order="F")
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as zf:
+        zf.writestr("Header.xml", ET.tostring(root, encoding="utf-8", xml_declaration=True))
+        zf.writestr(member, data)
+
+
+def load_volume(
+    path: str | os.PathLike[str], *, voxel_um: ArrayLike | None = None, tiff_axes: str = "yzx"
+) -> Scan:
+    """Read a volume: Thorlabs ``.oct``, ``.npy``, ``.npz`` or a TIFF stack.
+
+    - ``.oct``: the zip of ThorImage; ``Header.xml`` names the ``Intensity.data`` member
+      (``data\\\\`` or ``data/``), float32 little-endian dB, Z fastest; voxel = Range / Size.
+    - ``.npy``: a 3-D array (x, y, z).
+    - ``.npz``: the array ``volume`` (or the only array) and optionally ``voxel_um`` (3,).
+    - ``.tif`` / ``.tiff``: a stack read by tifffile; ``tiff_axes`` names the stored axes, by
+      default ``"yzx"``: one page per B-scan (y), each page depth (z) rows by x columns.
+
+    ``voxel_um`` overrides the file's voxel size; files without one (.npy, TIFF, .npz without
+    ``voxel_um``) default to 1 µm voxels, so give it for those.
+
+    Raises ``OSError`` for a missing or unreadable file and ``ValueError`` naming the file
+    for a corrupt, truncated or misshapen one.
+    """
+    p = Path(path)
+    suffix = p.suffix.lower()
+    file_voxel: tuple[float, float, float] | None = None
+    if suffix == ".oct":
+        volume, file_voxel = _read_oct(p)
+    elif suffix in (".npy", ".npz"):
+        try:
+            loaded: Any = np.load(p, allow_pickle=False)
+        except (ValueError, EOFError) as exc:
+            raise _bad(p, f"not a readable NumPy file: {exc}") from exc
+        if suffix == ".npz":
+            with loaded:
+                keys = list(loaded.keys())
+                key = "volume" if "volume" in keys else (keys[0] if len(keys) == 1 else None)
+                if key is None:
+                    raise _bad(p, f"expected an array named 'volume', found {keys}")
+                try:
+                    arr = loaded[key]
+                    if "voxel_um" in keys:
+                        file_voxel = _vec3(loaded["voxel_um"], "voxel_um", positive=True)
+                except (ValueError, EOFError, zipfile.BadZipFile) as exc:
+                    raise _bad(p, f"corrupt array in the archive: {exc}") from exc
+        else:
+            arr = loaded
+        volume = np.asarray(arr)
+    elif suffix in (".tif", ".tiff"):
+        import tifffile
+
+        if sorted(tiff_axes) != ["x", "y", "z"]:
+            raise ValueError(f"tiff_axes: expected a permutation of 'xyz', got {tiff_axes!r}")
+        try:
+            arr = tifffile.imread(p)
+        except (ValueError, EOFError, tifffile.TiffFileError) as exc:
+            raise _bad(p, f"not a readable TIFF: {exc}") from exc
+        if arr.ndim != 3:
+            raise _bad(p, f"expected a 3-D TIFF stack, got shape {arr.shape}")
+        volume = arr.transpose([tiff_axes.index(a) for a in "xyz"])
+    else:
+        raise ValueError(f"{p}: unknown volume format {suffix!r}; expected .oct, .npy, .npz, .tif or .tiff")
+    if volume.ndim != 3 or volume.size == 0 or volume.dtype.kind not in "biuf":
+        raise _bad(p, f"expected a non-empty real 3-D volume, got shape {volume.shape} dtype {volume.dtype}")
+    vox = _vec3(voxel_um, "voxel_um", positive=True) if voxel_um is not None else (file_voxel or (1.0, 1.0, 1.0))
+    return Scan(volume.astype(np.float32, copy=False), np.asarray(vox, dtype=np.float64), os.fspath(p))
