@@ -20,6 +20,9 @@ use rayon::prelude::*;
 pub const SHADOW_UM: f64 = 100.0;
 /// At most this fraction of the shadow may stand one noise spread above the floor.
 pub const SHADOW_MAX_FRACTION: f64 = 0.25;
+/// A run of strong voxels longer than this (µm) is a solid object, not a point-spread echo
+/// (a 5 µm source's echo stays above the threshold for about 10 µm).
+const SOLID_RUN_UM: f64 = 40.0;
 /// Longest run of strong voxels (µm) accepted as one echo (a solid tool up to 0.5 mm thick).
 const MAX_RUN_UM: f64 = 1000.0;
 
@@ -164,11 +167,23 @@ fn echo_in(
             (k, peak) = (kk, v);
         }
     }
-    let prev = if k > 0 { col[k - 1] } else { floor };
-    let next = col.get(k + 1).copied().unwrap_or(floor);
+    let prev_of = |k: usize| if k > 0 { col[k - 1] } else { floor };
+    let (prev, next) = (prev_of(k), col.get(k + 1).copied().unwrap_or(floor));
     let plateau = next >= peak - 1e-6 * (peak - floor).abs().max(1e-30);
-    let pos = if plateau {
-        // Leading edge: where the profile crosses halfway from the floor to the plateau.
+    let pos = if (last - top + 1) as f64 * dz > SOLID_RUN_UM {
+        // A solid (or saturated) object: the surface is its leading edge, where the profile
+        // crosses halfway from the floor to the run's mean level.
+        let run = &col[top..=last];
+        let level = run.iter().map(|&v| f64::from(v)).sum::<f64>() / run.len() as f64;
+        let half = 0.5 * (level + f64::from(floor));
+        let (before, first) = (f64::from(prev_of(top)), f64::from(col[top]));
+        if top > 0 && first > before {
+            (top as f64 - 1.0) + ((half - before) / (first - before)).clamp(0.0, 1.0)
+        } else {
+            top as f64 - 0.5
+        }
+    } else if plateau {
+        // A thin flat-topped echo: halfway up its leading edge.
         let half = 0.5 * (peak + floor.min(prev));
         if k == 0 || prev >= half {
             k as f64 - 0.5
@@ -176,6 +191,7 @@ fn echo_in(
             (k - 1) as f64 + f64::from((half - prev) / (peak - prev))
         }
     } else {
+        // A point-spread echo: the vertex of the parabola through the peak and neighbours.
         let den = f64::from(prev) - 2.0 * f64::from(peak) + f64::from(next);
         let off = if den < 0.0 {
             0.5 * f64::from(prev - next) / den

@@ -152,7 +152,7 @@ mod tests {
     }
 
     #[test]
-    fn fast_speckle_has_the_same_law() {
+    fn both_speckle_draws_follow_the_log_exponential_quantiles() {
         let n = 400_000u64;
         let mut rng = AscanRng::new(3, 0);
         let mut a: Vec<f32> = (0..n).map(|_| speckle_db_fast(rng.next_u64())).collect();
@@ -161,12 +161,24 @@ mod tests {
             .collect();
         a.sort_by(f32::total_cmp);
         b.sort_by(f32::total_cmp);
-        for q in [0.001, 0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99, 0.999] {
+        for q in [0.001f64, 0.01, 0.05, 0.25, 0.5, 0.75, 0.95, 0.99, 0.999] {
             let k = (q * n as f64) as usize;
+            // 10 log10(E) of Exp(1) has quantile 10 log10(-ln(1 - q)); tolerance ~3 standard
+            // errors of a sample quantile.
+            let truth = (10.0 * (-(1.0 - q).ln()).log10()) as f32;
+            let tol = if !(0.005..=0.995).contains(&q) {
+                0.5
+            } else {
+                0.12
+            };
             assert!(
-                (a[k] - b[k]).abs() < 0.15,
-                "quantile {q}: {} vs {}",
-                a[k],
+                (a[k] - truth).abs() < tol,
+                "fast, quantile {q}: {} vs {truth}",
+                a[k]
+            );
+            assert!(
+                (b[k] - truth).abs() < tol,
+                "exact, quantile {q}: {} vs {truth}",
                 b[k]
             );
         }

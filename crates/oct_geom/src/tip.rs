@@ -95,6 +95,9 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
         None => stats.threshold,
     };
     if threshold > stats.max && opts.threshold.is_none() {
+        if !vol.all_finite() {
+            return Err(nonfinite());
+        }
         return Err(OctError::ToolNotFound {
             reason: "the volume is flat: nothing rises above its noise floor".into(),
         });
