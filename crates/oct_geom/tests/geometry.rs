@@ -22,7 +22,7 @@ fn arc_cloud(
         state ^= state << 17;
         (state >> 11) as f64 / (1u64 << 53) as f64
     };
-    let mut gauss = move |u: &mut dyn FnMut() -> f64| {
+    let gauss = move |u: &mut dyn FnMut() -> f64| {
         let (a, b) = (u().max(1e-300), u());
         (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
     };
