@@ -11,6 +11,7 @@ Units: millimetres and radians on the robot side, micrometres (``*_um``) on the 
 
 from __future__ import annotations
 
+from ilcrot import oct
 from ilcrot._core import __version__
 from ilcrot.robot import IRISS_HOME, IRISS_TIP_DISTANCE_MM, IrissErrors, Robot
 
@@ -38,4 +39,6 @@ __all__ = [
     "norm_optimal_step",
     "phase_only_filter",
     "zero_phase_lowpass",
+    # OCT (issue 3)
+    "oct",
 ]

@@ -21,6 +21,7 @@ from ilcrot import __version__
 #: command name -> module under ilcrot.commands
 COMMANDS: dict[str, str] = {
     "dynamic": "dynamic",
+    "tip": "tip",
 }
 
 
