@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import tomllib
 from pathlib import Path
+from typing import Literal
 
 import pytest
 
@@ -30,6 +31,8 @@ class Top:
     offset_mm: tuple[float, float, float] = param((0.0, 0.0, 0.0), doc="offset", unit="mm")
     cutoff_hz: float | None = param(None, doc="Q filter cutoff; none for no Q", unit="Hz", min=0.0)
     q4: Joint = param(Joint(), doc="roll servo")
+    window: Literal["blackmanharris"] | None = param("blackmanharris", doc="FIR taper")
+    plain: float = 1.5  # a field declared without param(): no range, still type-checked
 
 
 def test_printed_defaults_load_back_to_the_same_configuration(tmp_path: Path) -> None:
@@ -67,6 +70,8 @@ def test_missing_keys_take_their_defaults() -> None:
         ({"q4": 3}, "q4: expected a table"),
         ({"q4": {"quantised": 1}}, "q4.quantised: expected true or false"),
         ({"cutoff_hz": float("nan")}, "cutoff_hz: expected a finite number"),
+        ({"window": "hann"}, "window: expected one of 'blackmanharris', got 'hann'"),
+        ({"plain": "x"}, "plain: expected a number"),
     ],
 )
 def test_bad_values_are_errors_naming_the_key(data: dict, message: str) -> None:
