@@ -138,3 +138,25 @@ def test_ilc_update_bad_inputs_name_the_argument() -> None:
         ilcrot.phase_only_filter(np.ones(10), np.ones(0))
     with pytest.raises(ValueError, match="e"):
         ilcrot.phase_only_filter(np.full(10, np.nan), np.ones(2))
+
+
+def test_batched_update_of_non_contiguous_rows_matches_row_by_row() -> None:
+    rng = np.random.default_rng(11)
+    big = rng.normal(size=(8, 1200))
+    u, e = big[::2, ::2], big[1::2, ::2]  # strided views, shape (4, 600)
+    h = np.asfortranarray(rng.normal(size=(4, 50)))
+    got = ilcrot.ilc_update(u, e, h, gain=0.5, cutoff_hz=25.0, fs_hz=1000.0)
+    for i in range(4):
+        row = ilcrot.ilc_update(np.ascontiguousarray(u[i]), np.ascontiguousarray(e[i]),
+                                np.ascontiguousarray(h[i]), gain=0.5, cutoff_hz=25.0, fs_hz=1000.0)
+        np.testing.assert_array_equal(got[i], row)
+
+
+def test_norm_optimal_step_inverts_a_delay_with_shrinkage() -> None:
+    e = np.sin(np.arange(400) * 0.05)
+    h = np.zeros(10)
+    h[4] = 1.0
+    du = ilcrot.norm_optimal_step(e, h, 0.01)
+    np.testing.assert_allclose(du[:-4], e[4:] / 1.01, atol=1e-12)
+    with pytest.raises(ValueError, match="rho"):
+        ilcrot.norm_optimal_step(e, h, 0.0)

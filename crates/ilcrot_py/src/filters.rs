@@ -49,9 +49,10 @@ fn signal<'a>(arr: &'a ArrayIn<'_>, name: &str, max_ndim: usize) -> PyResult<Sig
     }
     let cols = shape[shape.len() - 1];
     let rows = shape[..shape.len() - 1].iter().product();
+    // `as_slice` also accepts Fortran order; only C order is row-major.
     let data = match arr.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(arr.as_array().iter().copied().collect()),
+        Ok(s) if arr.is_c_contiguous() => Cow::Borrowed(s),
+        _ => Cow::Owned(arr.as_array().iter().copied().collect()),
     };
     Ok(Signal {
         data,
