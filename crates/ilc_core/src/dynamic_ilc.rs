@@ -60,6 +60,15 @@ impl<'a> Rows<'a> {
     }
 }
 
+/// Joins rows without a copy when there is only one (threads only pay off for several rows).
+fn flatten(mut rows: Vec<Vec<f64>>) -> Vec<f64> {
+    if rows.len() == 1 {
+        rows.pop().unwrap_or_default()
+    } else {
+        rows.concat()
+    }
+}
+
 /// FIR taps shared by every row (`rows = 1`) or one row of taps per signal row.
 fn taps_for<'a>(h: &Rows<'a>, i: usize) -> &'a [f64] {
     if h.rows == 1 {
@@ -85,30 +94,36 @@ pub fn phase_only_rows(e: Rows<'_>, h: Rows<'_>) -> Result<Vec<f64>> {
     check_taps(&h, e.rows)?;
     let correlator = (e.cols > 0 && fft_is_cheaper(e.cols, h.cols.max(1)))
         .then(|| Correlator::new(e.cols, h.cols));
-    let out: Result<Vec<Vec<f64>>> = (0..e.rows)
-        .into_par_iter()
-        .map(|i| {
-            let (ei, hi) = (e.row(i), taps_for(&h, i));
-            match &correlator {
-                Some(c) => {
-                    check(ei, hi)?;
-                    Ok(c.correlate(ei, hi))
-                }
-                None => phase_only_filter_with(ei, hi, Method::Direct),
+    let one = |i: usize| {
+        let (ei, hi) = (e.row(i), taps_for(&h, i));
+        match &correlator {
+            Some(c) => {
+                check(ei, hi)?;
+                Ok(c.correlate(ei, hi))
             }
-        })
-        .collect();
-    Ok(out?.concat())
+            None => phase_only_filter_with(ei, hi, Method::Direct),
+        }
+    };
+    let out: Result<Vec<Vec<f64>>> = if e.rows > 1 {
+        (0..e.rows).into_par_iter().map(one).collect()
+    } else {
+        (0..e.rows).map(one).collect()
+    };
+    Ok(flatten(out?))
 }
 
 /// The zero-phase low-pass of every row.
 pub fn zero_phase_rows(x: Rows<'_>, q: QFilter) -> Result<Vec<f64>> {
     let tf = q.design()?;
-    let out: Result<Vec<Vec<f64>>> = (0..x.rows)
-        .into_par_iter()
-        .map(|i| filtfilt(&tf, x.row(i)))
-        .collect();
-    Ok(out?.concat())
+    let out: Result<Vec<Vec<f64>>> = if x.rows > 1 {
+        (0..x.rows)
+            .into_par_iter()
+            .map(|i| filtfilt(&tf, x.row(i)))
+            .collect()
+    } else {
+        (0..x.rows).map(|i| filtfilt(&tf, x.row(i))).collect()
+    };
+    Ok(flatten(out?))
 }
 
 /// One dynamic ILC update of every row: `Q(u + gain·Hᵀe)`, or `u + gain·Hᵀe` without `q`.
@@ -150,15 +165,21 @@ pub fn ilc_update(
         });
     }
     let tf = q.map(|q| q.design()).transpose()?;
-    let f = phase_only_rows(e, h)?;
-    let mut next: Vec<f64> = u.data.iter().zip(&f).map(|(a, b)| a + gain * b).collect();
+    // u + gain·f, in the buffer of f (one 8 MB allocation fewer at 10⁶ samples).
+    let mut next = phase_only_rows(e, h)?;
+    for (n, a) in next.iter_mut().zip(u.data) {
+        *n = a + gain * *n;
+    }
     if let Some(tf) = tf {
         let cols = u.cols.max(1);
-        let out: Result<Vec<Vec<f64>>> = next
-            .par_chunks(cols)
-            .map(|row| filtfilt(&tf, row))
-            .collect();
-        next = out?.concat();
+        let out: Result<Vec<Vec<f64>>> = if u.rows > 1 {
+            next.par_chunks(cols)
+                .map(|row| filtfilt(&tf, row))
+                .collect()
+        } else {
+            next.chunks(cols).map(|row| filtfilt(&tf, row)).collect()
+        };
+        next = flatten(out?);
     }
     Ok(next)
 }
