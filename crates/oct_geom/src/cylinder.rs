@@ -21,8 +21,10 @@ use nalgebra::{Matrix5, Vector3, Vector5};
 const TUKEY_C: f64 = 4.685;
 /// A point is an inlier when its residual is within this many robust scales.
 pub const INLIER_SCALES: f64 = 3.0;
-const ITERATIONS: usize = 60;
+const ITERATIONS: usize = 40;
 const CIRCLE_TRIALS: u64 = 96;
+/// Starts whose least-median circle is worse than this factor times the best are not refined.
+const START_SLACK: f64 = 3.0;
 
 /// Options of [`fit_cylinder`].
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -85,7 +87,11 @@ fn median_abs(v: &mut [f64]) -> f64 {
 }
 
 /// Least-median circle in the plane normal to `a`: the best of seeded three-point circles.
-fn circle_start(pts: &[Vector3<f64>], a: Vector3<f64>, centroid: Vector3<f64>) -> Option<State> {
+fn circle_start(
+    pts: &[Vector3<f64>],
+    a: Vector3<f64>,
+    centroid: Vector3<f64>,
+) -> Option<(f64, State)> {
     let (e1, e2) = frame(&a);
     let uv: Vec<(f64, f64)> = pts
         .iter()
@@ -125,10 +131,9 @@ fn circle_start(pts: &[Vector3<f64>], a: Vector3<f64>, centroid: Vector3<f64>) -
             best = Some((score, cx, cy, rad));
         }
     }
-    best.map(|(_, cx, cy, r)| State {
-        c: centroid + e1 * cx + e2 * cy,
-        a,
-        r,
+    best.map(|(score, cx, cy, r)| {
+        let c = centroid + e1 * cx + e2 * cy;
+        (score, State { c, a, r })
     })
 }
 
@@ -190,7 +195,7 @@ fn refine(pts: &[Vector3<f64>], s: &mut State, prior: Option<(f64, f64)>) -> f64
         s.r += delta[4];
         let step = (delta[0].powi(2) + delta[1].powi(2)).sqrt()
             + (delta[2].abs() + delta[3].abs() + delta[4].abs()) / extent;
-        if step < 1e-12 {
+        if step < 1e-10 {
             break;
         }
     }
@@ -213,12 +218,20 @@ pub fn fit_cylinder(points: &[[f64; 3]], opts: &FitOptions) -> Result<Cylinder> 
         }
     }
     starts.extend((0..3).map(|k| p.axes.row(k).transpose()));
+    // Each start's least-median circle ranks it; only starts whose circle is within
+    // START_SLACK of the best one are refined (a wrong axis gives a far worse circle).
+    let mut circles: Vec<(f64, State)> = starts
+        .into_iter()
+        .filter_map(|a| circle_start(&pts, a, p.mean))
+        .collect();
+    circles.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let best_circle = circles.first().map_or(0.0, |c| c.0);
     let mut best: Option<(f64, State, f64)> = None;
     let mut res = vec![0.0; pts.len()];
-    for a in starts {
-        let Some(mut s) = circle_start(&pts, a, p.mean) else {
+    for (circle_score, mut s) in circles {
+        if best.is_some() && circle_score > START_SLACK * best_circle {
             continue;
-        };
+        }
         let scale = refine(&pts, &mut s, opts.radius_prior);
         if !(s.r.is_finite() && s.r > 0.0 && s.a.iter().all(|v| v.is_finite())) {
             continue;
