@@ -76,8 +76,9 @@ def test_memory_order_and_dtype_do_not_change_the_tip() -> None:
         np.testing.assert_allclose(oct_.extract_tip(vol, scan.voxel_um).tip_um, ref, atol=0.05)
 
 
-def test_a_solid_bright_cylinder_in_noise_is_found() -> None:
-    """A volume not from the forward model: a solid rod of 1 in Gaussian noise of 0.05."""
+@pytest.mark.parametrize("noise", ["gaussian", "uniform"])
+def test_a_solid_bright_cylinder_in_noise_is_found(noise: str) -> None:
+    """A volume not from the forward model: a solid rod of 1 in Gaussian or uniform noise."""
     nx, ny, nz = 80, 60, 120
     vox = np.array([5.0, 5.0, 5.0])
     grid = np.stack(np.meshgrid(*(np.arange(n) * v for n, v in zip((nx, ny, nz), vox)), indexing="ij"), -1)
@@ -85,7 +86,9 @@ def test_a_solid_bright_cylinder_in_noise_is_found() -> None:
     d = grid - tip
     along = d @ axis
     radial = np.linalg.norm(d - along[..., None] * axis, axis=-1)
-    vol = np.where((radial <= r) & (along <= 0), 1.0, 0.0) + 0.05 * np.random.default_rng(0).standard_normal(grid.shape[:3])
+    rng = np.random.default_rng(0)
+    bg = 0.05 * rng.standard_normal(grid.shape[:3]) if noise == "gaussian" else 0.4 * rng.random(grid.shape[:3])
+    vol = np.where((radial <= r) & (along <= 0), 1.0, 0.0) + bg
     res = oct_.extract_tip(vol, vox)
     assert np.linalg.norm(res.tip_um - tip) < 8.0
     assert _angle_deg(res.axis, axis) < 1.0

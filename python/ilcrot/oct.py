@@ -5,9 +5,10 @@ turned into a point cloud, the shaft's centre line is found by PCA, a cylinder i
 outliers removed, and the farthest point projected onto the centre line is the tip. Here:
 
 1. **Threshold** (automatic unless given). Most voxels of a tool scan are noise, so the mode
-   of the volume's histogram is the noise floor whatever the gain, and mode minus 5th
-   percentile is the noise's spread whatever the scanner (12.9 dB for unaveraged speckle,
-   1.64 sigma for averaged, Gaussian-in-dB noise). A *strong echo* is at least two spreads
+   of the volume's histogram (or the median, if larger: flat-topped noise has no clear mode)
+   is the noise floor whatever the gain, and floor minus 5th percentile is the noise's spread
+   whatever the scanner (12.9 dB for unaveraged speckle, 1.64 sigma for averaged,
+   Gaussian-in-dB noise). A *strong echo* is at least two spreads
    above the mode (25.8 dB for unaveraged noise, which noise exceeds with probability e^-380).
    Tissue may pass it too: unlike a global Otsu, nothing here lets bright tissue move it.
 2. **Tool echoes**: per A-scan, the deepest strong echo must have a *shadow* beneath it (in

@@ -1,11 +1,12 @@
 //! The automatic threshold: from the noise floor's own statistics, not from a global Otsu.
 //!
 //! Most voxels of a tool scan are noise (above the tissue, in the tool's shadow, deep in the
-//! eye), so the mode of the sample histogram is the noise floor whatever the gain, and the
-//! distance from the mode down to the 5th percentile measures the noise's spread whatever the
+//! eye), so the mode of the sample histogram (or the median, if larger: flat-topped noise has
+//! no clear mode) is the noise floor whatever the gain, and the distance from the floor down
+//! to the 5th percentile measures the noise's spread whatever the
 //! scanner's averaging (12.9 dB for the log-exponential law of unaveraged speckle, 1.64 sigma
 //! for noise that averaging has made Gaussian in dB). A voxel is a *strong echo* when it stands
-//! [`SPREADS_ABOVE_NOISE`] spreads above the mode: 25.8 dB for unaveraged noise, where noise
+//! [`SPREADS_ABOVE_NOISE`] spreads above the floor: 25.8 dB for unaveraged noise, where noise
 //! exceeds it with probability e^-380, and 3.3 sigma for Gaussian noise. Tissue may exceed the
 //! threshold too; it is told from the tool by the shadow test in [`crate::segment`], so a
 //! brighter retina cannot "win" the threshold as it does Otsu's between-class variance.
@@ -24,9 +25,9 @@ const BINS: usize = 1024;
 /// The noise floor's statistics and the threshold derived from them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct NoiseStats {
-    /// Mode of the sample histogram: the noise floor (volume units, dB in practice).
+    /// The noise floor: the larger of the histogram's mode and the median (volume units).
     pub floor: f32,
-    /// Mode minus 5th percentile: the noise's spread (the same units).
+    /// The noise's spread: max(floor, median) minus the 5th percentile (the same units).
     pub spread: f32,
     /// The strong-echo threshold, `floor + SPREADS_ABOVE_NOISE * spread`.
     pub threshold: f32,
@@ -99,21 +100,28 @@ pub fn stats_of(sample: &[f32]) -> NoiseStats {
         .max_by_key(|&b| (smooth(b), std::cmp::Reverse(b)))
         .unwrap_or(0);
     let floor = lo + (mode_bin as f32 + 0.5) * width;
-    // 5th percentile from the cumulative histogram.
-    let target = (sample.len() as f64 * 0.05).ceil() as u64;
-    let mut acc = 0u64;
-    let mut q05_bin = 0;
-    for (b, &c) in hist.iter().enumerate() {
-        acc += u64::from(c);
-        if acc >= target {
-            q05_bin = b;
-            break;
+    let quantile = |q: f64| -> f32 {
+        let target = (sample.len() as f64 * q).ceil() as u64;
+        let mut acc = 0u64;
+        for (b, &c) in hist.iter().enumerate() {
+            acc += u64::from(c);
+            if acc >= target {
+                return lo + b as f32 * width;
+            }
         }
-    }
-    let q05 = lo + q05_bin as f32 * width;
-    // A noise-free (e.g. binary) background has no spread: fall back to 2 % of the range
-    // above the floor, so that anything clearly brighter than the background is an echo.
-    let spread = (floor - q05).max(0.02 * (hi - floor)).max(1e-6 * (hi - lo));
+        hi
+    };
+    let (q05, q50) = (quantile(0.05), quantile(0.5));
+    // The spread is the larger of mode - q05 and median - q05 (equal for Gaussian noise, 12.9
+    // and 11.3 dB for log-exponential speckle); the median guards flat-topped noise laws
+    // (uniform, clipped) whose histogram mode is arbitrary, and the floor is at least the
+    // median for the same reason. A noise-free (e.g. binary) background has no spread:
+    // 2 % of the range above the floor then counts as clearly brighter than the background.
+    let floor = floor.max(q50);
+    let spread = (floor - q05)
+        .max(q50 - q05)
+        .max(0.02 * (hi - floor))
+        .max(1e-6 * (hi - lo));
     NoiseStats {
         floor,
         spread,
