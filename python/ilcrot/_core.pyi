@@ -9,6 +9,13 @@ __all__ = [
     "IRISS_TIP_DISTANCE_MM",
     "KinematicChain",
     "iriss_default_errors",
+    # kinematic ILC
+    "KinematicUpdate",
+    "convergence_contraction",
+    "dls_inverse_batch",
+    "interpolate_table",
+    "jacobian_correction",
+    "kinematic_update",
 ]
 
 __version__: str
@@ -68,5 +75,60 @@ class KinematicChain:
 # --- filters and dynamic ILC (crates/ilcrot_py/src/filters.rs) ---------------------------
 
 # --- kinematic ILC (crates/ilcrot_py/src/kinematic_ilc.rs) -------------------------------
+
+@final
+class KinematicUpdate:
+    """Every grid point's kinematic ILC update (arrays over points)."""
+
+    @property
+    def q(self) -> NDArray[np.float64]: ...
+    @property
+    def dq(self) -> NDArray[np.float64]: ...
+    @property
+    def gain(self) -> NDArray[np.float64]: ...
+    @property
+    def condition(self) -> NDArray[np.float64]: ...
+    @property
+    def damping(self) -> NDArray[np.float64]: ...
+    @property
+    def inner_iterations(self) -> NDArray[np.uint64]: ...
+    @property
+    def residual_mm(self) -> NDArray[np.float64]: ...
+    @property
+    def converged(self) -> NDArray[np.bool_]: ...
+
+def kinematic_update(
+    robot: KinematicChain,
+    q: NDArray[np.float64],
+    error_mm: NDArray[np.float64],
+    learning_gain: float,
+    central: bool = True,
+    step: list[float] | None = None,
+    condition_limit: float = 1e4,
+    damping: float = 1e-2,
+    tolerance_mm: float = 1e-9,
+    max_inner_iterations: int = 50,
+    correction: NDArray[np.float64] | None = None,
+) -> KinematicUpdate: ...
+def jacobian_correction(
+    dq: NDArray[np.float64],
+    residual_mm: NDArray[np.float64],
+    weights: NDArray[np.float64],
+    scale: NDArray[np.float64],
+    regularization_mm2: float,
+    excitation_floor_mm2: float,
+) -> NDArray[np.float64]: ...
+def convergence_contraction(j_star: NDArray[np.float64], gain: NDArray[np.float64]) -> NDArray[np.float64]: ...
+def dls_inverse_batch(
+    j: NDArray[np.float64], condition_limit: float = 1e4, damping: float = 1e-2
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
+def interpolate_table(
+    depth_nodes_mm: list[float],
+    roll_nodes_rad: list[float],
+    values: NDArray[np.float64],
+    depth_mm: NDArray[np.float64],
+    roll_rad: NDArray[np.float64],
+    hermite: bool = False,
+) -> NDArray[np.float64]: ...
 
 # --- OCT geometry (crates/ilcrot_py/src/oct.rs) ------------------------------------------

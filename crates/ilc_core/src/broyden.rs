@@ -67,11 +67,16 @@ pub struct SecantPair {
 
 /// Estimates Δ = J* − J_nom from weighted secant pairs.
 ///
-/// Minimises Σ_p w_p ‖Δ·Δq_p − ρ_p‖² + μ‖Δ·S⁻¹‖²_F over Δ, where S = diag(`scale`) makes the
-/// joint units comparable (mm of tip motion per unit of each joint: the column norms of J_nom)
-/// and μ (`regularization_mm2`, mm²) is the measurement variance over the prior variance of a
-/// relative Jacobian error: directions the pairs never excited stay at Δ = 0 (the nominal
-/// model). With one pair and μ → 0 this is Broyden's "good" update in the scaled metric.
+/// Minimises Σ_p w_p (‖Δ·Δq_p − ρ_p‖² + c‖Δ·S⁻¹‖²_F) + μ‖Δ·S⁻¹‖²_F over Δ, where
+/// S = diag(`scale`) makes the joint units comparable (mm of tip motion per unit of each joint:
+/// the column norms of J_nom), μ (`regularization_mm2`, mm²) is the measurement variance over
+/// the prior variance of a relative Jacobian error, and c (`excitation_floor_mm2`, mm²) is a
+/// ridge that every pair carries: a direction is learned only where the pairs' RMS tip motion
+/// exceeds √c. That floor matters in closed loop: a step commanded by a noisy error carries that
+/// noise, which reappears in the measured motion, so steps at the noise floor would teach a
+/// biased Jacobian however many are pooled. Directions the pairs never excited stay at Δ = 0
+/// (the nominal model). With one pair and μ, c → 0 this is Broyden's "good" update in the
+/// scaled metric.
 ///
 /// # Errors
 /// [`IlcError::Shape`] if `weights` and `pairs` differ in length; [`IlcError::Value`] for
@@ -81,6 +86,7 @@ pub fn fit_jacobian_correction(
     weights: &[f64],
     scale: &Vector3<f64>,
     regularization_mm2: f64,
+    excitation_floor_mm2: f64,
 ) -> Result<Matrix3<f64>> {
     if pairs.len() != weights.len() {
         return Err(IlcError::Shape {
@@ -93,6 +99,12 @@ pub fn fit_jacobian_correction(
         return Err(IlcError::Value {
             name: "regularization_mm2",
             reason: format!("expected a finite value > 0, got {regularization_mm2}"),
+        });
+    }
+    if !(excitation_floor_mm2.is_finite() && excitation_floor_mm2 >= 0.0) {
+        return Err(IlcError::Value {
+            name: "excitation_floor_mm2",
+            reason: format!("expected a finite value >= 0, got {excitation_floor_mm2}"),
         });
     }
     if !scale.iter().all(|s| s.is_finite() && *s > 0.0) {
@@ -129,7 +141,7 @@ pub fn fit_jacobian_correction(
         }
         let qs = p.dq.component_mul(scale);
         a += p.residual_mm * qs.transpose() * w;
-        b += qs * qs.transpose() * w;
+        b += (qs * qs.transpose() + Matrix3::identity() * excitation_floor_mm2) * w;
     }
     // b is symmetric positive definite (μ > 0), so Cholesky always succeeds in exact arithmetic.
     let chol = b.cholesky().ok_or(IlcError::Numerical {

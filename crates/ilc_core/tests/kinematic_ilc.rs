@@ -235,7 +235,7 @@ fn learned_correction_recovers_a_jacobian_error_and_then_one_update_is_exact() {
             residual_mm: (plant.a - nominal.a) * dq,
         })
         .collect();
-    let delta = fit_jacobian_correction(&pairs, &[1.0; 4], &scale, 1e-12).unwrap();
+    let delta = fit_jacobian_correction(&pairs, &[1.0; 4], &scale, 1e-12, 0.0).unwrap();
     assert!((delta - delta_true).norm() < 1e-6, "{delta}");
     let q = Vector4::new(0.02, 0.03, 4.0, 0.3);
     let e = Vector3::new(0.3, -0.2, 0.1);
@@ -264,12 +264,13 @@ fn unexcited_directions_keep_the_nominal_jacobian() {
         dq: Vector3::new(0.01, 0.0, 0.0),
         residual_mm: Vector3::new(0.02, 0.0, 0.0),
     }];
-    let d = fit_jacobian_correction(&pairs, &[1.0], &Vector3::new(10.0, 10.0, 1.0), 1e-9).unwrap();
+    let d =
+        fit_jacobian_correction(&pairs, &[1.0], &Vector3::new(10.0, 10.0, 1.0), 1e-9, 0.0).unwrap();
     assert!((d[(0, 0)] - 2.0).abs() < 1e-6);
     assert!(d.column(1).norm() < 1e-12 && d.column(2).norm() < 1e-12);
-    let bad = fit_jacobian_correction(&pairs, &[1.0, 2.0], &Vector3::repeat(1.0), 1e-9);
+    let bad = fit_jacobian_correction(&pairs, &[1.0, 2.0], &Vector3::repeat(1.0), 1e-9, 0.0);
     assert!(bad.unwrap_err().to_string().starts_with("weights"));
-    let bad = fit_jacobian_correction(&pairs, &[1.0], &Vector3::repeat(1.0), 0.0);
+    let bad = fit_jacobian_correction(&pairs, &[1.0], &Vector3::repeat(1.0), 0.0, 0.0);
     assert!(bad
         .unwrap_err()
         .to_string()

@@ -78,6 +78,11 @@ pub struct KinematicChain {
 }
 
 impl KinematicChain {
+    /// The wrapped chain (used by the kinematic ILC bindings as their nominal tip model).
+    pub(crate) fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
     fn q_rows<'a>(&self, q: &'a PyReadonlyArray2<'_, f64>) -> PyResult<(usize, Cow<'a, [f64]>)> {
         let n = self.chain.n_joints();
         let shape = q.shape();

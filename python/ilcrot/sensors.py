@@ -1,0 +1,355 @@
+"""Tip sensors: how the kinematic ILC measures the needle tip (DESIGN.md, "Hardware seam").
+
+The loop only needs :class:`TipSensor`: ``measure(q) -> tip (3,) mm in the robot frame``.
+A lab implements it with its own robot, scanner, segmentation and registration; the
+simulation provides two:
+
+* :class:`SimulatedOct` (the default): the *true* robot's tip and needle axis mapped into the
+  OCT frame by the *true* OCT-from-robot transform, a volume scanned around the *predicted* tip
+  by the OCT forward model (``ilcrot.oct.simulate_volume``), ``ilcrot.oct.extract_tip``, and
+  back into the robot frame with the *estimated* registration, which carries a small seeded
+  calibration error of its own. A scan whose quality figures are bad is re-centred and
+  re-measured, and reported (:class:`ScanRejected`) if it stays bad: never silently used.
+* :class:`DirectSensor`: the true tip plus seeded Gaussian noise (``--measure direct``), for
+  fast Monte Carlo studies at a chosen noise floor.
+
+Units: mm and rad on the robot side, µm (``*_um``) on the OCT side; the registration is the one
+place where they meet.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from ilcrot.robot import Robot
+
+__all__ = [
+    "DirectSensor",
+    "ScanRejected",
+    "ScanStats",
+    "SimulatedOct",
+    "TipSensor",
+    "default_oct_from_robot",
+]
+
+
+@runtime_checkable
+class TipSensor(Protocol):
+    """Anything that measures the needle tip at joint values ``q``.
+
+    ``measure(q)`` takes ``q`` (4,) = (q1 rad, q2 rad, q3 mm, q4 rad), moves the robot there
+    (or assumes it is there), and returns the measured tip (3,) in mm in the robot frame.
+    It raises ``ValueError`` (e.g. :class:`ScanRejected`) when it cannot give a trustworthy
+    measurement.
+    """
+
+    def measure(self, q: ArrayLike) -> NDArray[np.float64]: ...
+
+
+class ScanRejected(ValueError):
+    """A scan stayed below the quality bar after every retry; the message says why."""
+
+
+@dataclass
+class ScanStats:
+    """Counts of what a sensor did: scans taken, retries, and rejections with their reasons."""
+
+    scans: int = 0
+    retries: int = 0
+    survey_scans: int = 0
+    rejected: int = 0
+    reasons: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict[str, Any]:
+        """The counts as a plain dict (for JSON)."""
+        return {
+            "scans": self.scans,
+            "retries": self.retries,
+            "survey_scans": self.survey_scans,
+            "rejected": self.rejected,
+            "reasons": self.reasons[-20:],
+        }
+
+
+def _joints(q: ArrayLike) -> NDArray[np.float64]:
+    arr = np.asarray(q)
+    if arr.dtype.kind not in "iuf":
+        raise TypeError(f"q: expected real joint values, got dtype {arr.dtype}")
+    if arr.shape != (4,):
+        raise ValueError(f"q: expected shape (4,), got {arr.shape}")
+    if not np.isfinite(arr).all():
+        raise ValueError("q: expected finite joint values")
+    return arr.astype(np.float64)
+
+
+def _check_robot(name: str, robot: Any) -> Robot:
+    if not isinstance(robot, Robot):
+        raise TypeError(f"{name}: expected an ilcrot.Robot, got {type(robot).__name__}")
+    if robot.n_joints != 4:
+        raise ValueError(f"{name}: expected a 4-joint robot (q1, q2, q3, q4), got {robot.n_joints}")
+    return robot
+
+
+def _nonneg(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name}: expected a real number, got {value!r}")
+    if not (math.isfinite(value) and value >= 0):
+        raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
+    return float(value)
+
+
+def _rotation(rotvec: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rodrigues: the rotation matrix of a rotation vector (rad)."""
+    angle = float(np.linalg.norm(rotvec))
+    if angle == 0.0:
+        return np.eye(3)
+    k = rotvec / angle
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * (kx @ kx)
+
+
+class DirectSensor:
+    """The true tip plus seeded Gaussian noise: ``measure(q) = truth.tip(q) + N(0, noise_um)``.
+
+    Parameters
+    ----------
+    truth : Robot
+        The true robot (e.g. ``Robot.iriss(IrissErrors.default())``).
+    noise_um : float, default 3.0
+        Standard deviation per axis (µm) of the measurement noise; 0 gives exact tips.
+    seed : int, default 0
+        Seed of the noise; same seed and same sequence of calls, same bits.
+    """
+
+    def __init__(self, truth: Robot, noise_um: float = 3.0, seed: int = 0) -> None:
+        self.truth = _check_robot("truth", truth)
+        self.noise_um = _nonneg("noise_um", noise_um)
+        self._rng = np.random.default_rng(seed)
+        self.stats = ScanStats()
+
+    def measure(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The true tip at ``q`` plus noise (mm, robot frame)."""
+        qq = _joints(q)
+        self.stats.scans += 1
+        tip = np.asarray(self.truth.tip(qq), dtype=np.float64)
+        return tip + self._rng.normal(0.0, self.noise_um * 1e-3, 3)
+
+    def __repr__(self) -> str:
+        return f"DirectSensor(noise_um={self.noise_um}, scans={self.stats.scans})"
+
+
+def default_oct_from_robot() -> NDArray[np.float64]:
+    """The simulated rig's true OCT-from-robot transform (4×4; rotation, translation in µm).
+
+    The OCT looks down the robot's ``-z`` (its depth ``z`` is ``-z_robot``), its en-face axes are
+    turned 20° about the beam, and the remote centre of motion sits 20 mm above the scan field,
+    so the tip at home is about 10 mm deep in the objective's coordinates (µm).
+    """
+    flip = np.diag([1.0, -1.0, -1.0])  # robot z up -> OCT z (depth) down
+    turn = _rotation(np.array([0.0, 0.0, math.radians(20.0)]))
+    t = np.eye(4)
+    t[:3, :3] = turn @ flip
+    t[:3, 3] = [12_000.0, 9_000.0, 0.0]
+    return t
+
+
+class SimulatedOct:
+    """The simulated OCT in the loop: forward model, tip extraction, estimated registration.
+
+    Parameters
+    ----------
+    truth : Robot
+        The true robot the scanner sees.
+    nominal : Robot
+        The nominal model, used only to place the scan field around the predicted tip
+        (prediction = nominal tip, shifted by the last measured offset from it).
+    seed : int, default 0
+        Seeds the registration error and every scan's speckle and noise.
+    shape : (int, int, int), default (128, 128, 256)
+        Voxels per scan (x, y, z).
+    voxel_um : (float, float, float), default (8, 8, 4)
+        Voxel size (µm); with the default shape a 1.02 × 1.02 × 1.02 mm field.
+    radius_um : float, default 100
+        Needle radius (µm) of the simulated tool (a 33 G cannula is ~105 µm).
+    oct_from_robot : (4, 4) array, optional
+        True rigid transform from robot to OCT coordinates, both in µm (a robot point in mm is
+        multiplied by 1000 first); default :func:`default_oct_from_robot`.
+    registration_error_deg, registration_error_um : float, default 0.05 and 10
+        Standard deviations of the calibration error in the *estimated* registration
+        (rotation per axis, degrees; translation per axis, µm). A translation error shifts
+        every tip alike and cancels in the error to the reference; a rotation error turns the
+        measured errors and so enters the convergence condition.
+    max_retries : int, default 2
+        Re-measurements (re-centred on the last tip found) of a scan that fails the quality bar.
+    max_residual_um : float, default 20
+        Largest cylinder-fit residual accepted.
+    min_inlier_fraction : float, default 0.5
+        Smallest fraction of cylinder inliers accepted.
+    radius_tolerance : float, default 0.25
+        Largest relative deviation of the fitted radius from ``radius_um``.
+    edge_margin_um : float, default 60
+        A tip closer than this to the field's lateral or depth edge is re-centred and rescanned.
+    """
+
+    def __init__(
+        self,
+        truth: Robot,
+        nominal: Robot,
+        *,
+        seed: int = 0,
+        shape: tuple[int, int, int] = (128, 128, 256),
+        voxel_um: tuple[float, float, float] = (8.0, 8.0, 4.0),
+        radius_um: float = 100.0,
+        oct_from_robot: ArrayLike | None = None,
+        registration_error_deg: float = 0.05,
+        registration_error_um: float = 10.0,
+        max_retries: int = 2,
+        max_residual_um: float = 20.0,
+        min_inlier_fraction: float = 0.5,
+        radius_tolerance: float = 0.25,
+        edge_margin_um: float = 60.0,
+    ) -> None:
+        from ilcrot import oct as _oct  # the OCT area; imported lazily so direct runs skip it
+
+        self._oct = _oct
+        self.truth = _check_robot("truth", truth)
+        self.nominal = _check_robot("nominal", nominal)
+        shp = tuple(int(s) for s in np.asarray(shape).ravel())
+        if len(shp) != 3 or min(shp) < 16:
+            raise ValueError(f"shape: expected 3 voxel counts >= 16, got {shape!r}")
+        self.shape = shp
+        vox = np.asarray(voxel_um, dtype=np.float64)
+        if vox.shape != (3,) or not (np.isfinite(vox).all() and (vox > 0).all()):
+            raise ValueError(f"voxel_um: expected 3 positive voxel sizes, got {voxel_um!r}")
+        self.voxel_um = vox
+        self.radius_um = _nonneg("radius_um", radius_um)
+        if oct_from_robot is None:
+            t_true = default_oct_from_robot()
+        else:
+            t_true = np.asarray(oct_from_robot, dtype=np.float64)
+            if t_true.shape != (4, 4) or not np.isfinite(t_true).all():
+                raise ValueError(f"oct_from_robot: expected a finite (4, 4) transform, got shape {t_true.shape}")
+        self._r_true = t_true[:3, :3].copy()
+        self._t_true = t_true[:3, 3].copy()
+        rng = np.random.default_rng([seed, 0x0C7])
+        err_rot = _rotation(np.radians(_nonneg("registration_error_deg", registration_error_deg)) * rng.standard_normal(3))
+        err_t = _nonneg("registration_error_um", registration_error_um) * rng.standard_normal(3)
+        # The estimated registration: the true one composed with a small rigid error.
+        self._r_est = err_rot @ self._r_true
+        self._t_est = err_rot @ self._t_true + err_t
+        self._seed = int(seed)
+        if isinstance(max_retries, bool) or not isinstance(max_retries, (int, np.integer)) or max_retries < 0:
+            raise ValueError(f"max_retries: expected an int >= 0, got {max_retries!r}")
+        self.max_retries = int(max_retries)
+        self.max_residual_um = _nonneg("max_residual_um", max_residual_um)
+        self.min_inlier_fraction = _nonneg("min_inlier_fraction", min_inlier_fraction)
+        self.radius_tolerance = _nonneg("radius_tolerance", radius_tolerance)
+        self.edge_margin_um = _nonneg("edge_margin_um", edge_margin_um)
+        self._offset_mm = np.zeros(3)  # last measured tip minus the nominal prediction
+        self.stats = ScanStats()
+
+    # -- frames -------------------------------------------------------------------------
+    def _to_oct_true(self, p_mm: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self._r_true @ (p_mm * 1000.0) + self._t_true
+
+    def _to_oct_est(self, p_mm: NDArray[np.float64]) -> NDArray[np.float64]:
+        return self._r_est @ (p_mm * 1000.0) + self._t_est
+
+    def _to_robot_est(self, p_um: NDArray[np.float64]) -> NDArray[np.float64]:
+        return (self._r_est.T @ (p_um - self._t_est)) / 1000.0
+
+    # -- one scan -----------------------------------------------------------------------
+    def _scan(self, q: NDArray[np.float64], centre_um: NDArray[np.float64], voxel_um: NDArray[np.float64]) -> tuple[Any, NDArray[np.float64]]:
+        """Scan a field centred on ``centre_um`` (OCT frame); returns (TipResult, field origin)."""
+        pose = np.asarray(self.truth.pose(q))
+        tip_oct = self._to_oct_true(pose[:3, 3])
+        axis_oct = self._r_true @ pose[:3, 2]
+        field_um = voxel_um * (np.asarray(self.shape) - 1)
+        origin = centre_um - 0.5 * field_um
+        self.stats.scans += 1
+        scan_seed = int(np.random.default_rng([self._seed, self.stats.scans]).integers(2**63))
+        sim = self._oct.simulate_volume(
+            tip_um=tip_oct - origin,
+            axis=axis_oct / np.linalg.norm(axis_oct),
+            radius_um=self.radius_um,
+            shape=self.shape,
+            voxel_um=tuple(voxel_um),
+            seed=scan_seed,
+        )
+        return self._oct.extract_tip(sim.volume, sim.voxel_um), origin
+
+    def _problem(self, res: Any, voxel_um: NDArray[np.float64]) -> str | None:
+        """Why a TipResult is not trustworthy, or None if it is."""
+        field_um = voxel_um * (np.asarray(self.shape) - 1)
+        tip = np.asarray(res.tip_um, dtype=np.float64)
+        margin = np.minimum(tip, field_um - tip)
+        if (margin < self.edge_margin_um).any():
+            return f"tip {np.round(tip, 1).tolist()} um within {self.edge_margin_um} um of the field edge"
+        if float(res.residual_um) > self.max_residual_um:
+            return f"cylinder residual {float(res.residual_um):.1f} um > {self.max_residual_um}"
+        frac = getattr(res, "inlier_fraction", None)
+        if frac is not None and float(frac) < self.min_inlier_fraction:
+            return f"inlier fraction {float(frac):.2f} < {self.min_inlier_fraction}"
+        if self.radius_um > 0:
+            rel = abs(float(res.radius_um) - self.radius_um) / self.radius_um
+            if rel > self.radius_tolerance:
+                return f"fitted radius {float(res.radius_um):.1f} um, expected {self.radius_um} um"
+        if getattr(res, "shaft_at_boundary", True) is False:
+            return "the shaft does not leave the field: the tip direction is ambiguous"
+        return None
+
+    def measure(self, q: ArrayLike) -> NDArray[np.float64]:
+        """Scan around the predicted tip, extract it, map it to the robot frame (mm).
+
+        Raises
+        ------
+        ScanRejected
+            The tool was not found, or the scan failed the quality bar, after every retry.
+        """
+        qq = _joints(q)
+        predicted_mm = np.asarray(self.nominal.tip(qq), dtype=np.float64) + self._offset_mm
+        centre = self._to_oct_est(predicted_mm)
+        voxel = self.voxel_um
+        reason = ""
+        for attempt in range(self.max_retries + 1):
+            if attempt:
+                self.stats.retries += 1
+            try:
+                res, origin = self._scan(qq, centre, voxel)
+            except self._oct.ToolNotFound as exc:
+                # Lost the tool: survey a field 4x wider, then come back to full resolution.
+                reason = f"tool not found ({exc})"
+                self.stats.survey_scans += 1
+                try:
+                    res, origin = self._scan(qq, centre, self.voxel_um * 4.0)
+                except self._oct.ToolNotFound:
+                    continue
+                centre = origin + np.asarray(res.tip_um, dtype=np.float64)
+                continue
+            found = origin + np.asarray(res.tip_um, dtype=np.float64)
+            problem = self._problem(res, voxel)
+            if problem is None:
+                tip_mm = self._to_robot_est(found)
+                self._offset_mm = tip_mm - np.asarray(self.nominal.tip(qq), dtype=np.float64)
+                return tip_mm
+            reason = problem
+            centre = found  # re-centre on what was found and rescan
+        self.stats.rejected += 1
+        self.stats.reasons.append(reason)
+        raise ScanRejected(
+            f"q={np.round(qq, 6).tolist()}: no trustworthy tip after {self.max_retries + 1} scans "
+            f"(last: {reason}); check the scan field and the tool"
+        )
+
+    def __repr__(self) -> str:
+        field_mm = self.voxel_um * (np.asarray(self.shape) - 1) / 1000.0
+        return (
+            f"SimulatedOct(shape={self.shape}, voxel_um={self.voxel_um.tolist()}, "
+            f"field_mm={np.round(field_mm, 2).tolist()}, scans={self.stats.scans}, "
+            f"rejected={self.stats.rejected})"
+        )
