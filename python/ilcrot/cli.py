@@ -19,7 +19,9 @@ from collections.abc import Sequence
 from ilcrot import __version__
 
 #: command name -> module under ilcrot.commands
-COMMANDS: dict[str, str] = {}
+COMMANDS: dict[str, str] = {
+    "kinematic": "kinematic",
+}
 
 
 def _load(name: str):  # noqa: ANN202 - returns a module
