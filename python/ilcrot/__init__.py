@@ -11,14 +11,39 @@ Units: millimetres and radians on the robot side, micrometres (``*_um``) on the 
 
 from __future__ import annotations
 
+from ilcrot import oct
 from ilcrot._core import __version__
 from ilcrot.robot import IRISS_HOME, IRISS_TIP_DISTANCE_MM, IrissErrors, Robot
 
+from ilcrot.kinematic import (
+    ConvergenceWarning,
+    KinematicAlgorithm,
+    KinematicGrid,
+    KinematicILC,
+    KinematicProblem,
+    KinematicRun,
+)
+from ilcrot.sensors import DirectSensor, SimulatedOct, TipSensor
+from ilcrot.trajectory import JointTable, joint_trajectory
+
 __all__ = [
     "__version__",
+    "oct",
     # kinematics (issue 2)
     "IRISS_HOME",
     "IRISS_TIP_DISTANCE_MM",
     "IrissErrors",
     "Robot",
+    # kinematic ILC (issue 4)
+    "ConvergenceWarning",
+    "DirectSensor",
+    "JointTable",
+    "KinematicAlgorithm",
+    "KinematicGrid",
+    "KinematicILC",
+    "KinematicProblem",
+    "KinematicRun",
+    "SimulatedOct",
+    "TipSensor",
+    "joint_trajectory",
 ]
