@@ -103,6 +103,14 @@ def _nonneg(name: str, value: Any) -> float:
     return float(value)
 
 
+def _real_any(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name}: expected a real number, got {value!r}")
+    if not math.isfinite(value):
+        raise ValueError(f"{name}: expected a finite number, got {value!r}")
+    return float(value)
+
+
 def _rotation(rotvec: NDArray[np.float64]) -> NDArray[np.float64]:
     """Rodrigues: the rotation matrix of a rotation vector (rad)."""
     angle = float(np.linalg.norm(rotvec))
@@ -143,15 +151,16 @@ class DirectSensor:
         return f"DirectSensor(noise_um={self.noise_um}, scans={self.stats.scans})"
 
 
-def default_oct_from_robot() -> NDArray[np.float64]:
+def default_oct_from_robot(beam_rotation_deg: float = 0.0) -> NDArray[np.float64]:
     """The simulated rig's true OCT-from-robot transform (4×4; rotation, translation in µm).
 
-    The OCT looks down the robot's ``-z`` (its depth ``z`` is ``-z_robot``), its en-face axes are
-    turned 20° about the beam, and the remote centre of motion sits 20 mm above the scan field,
-    so the tip at home is about 10 mm deep in the objective's coordinates (µm).
+    The OCT looks down the robot's ``-z`` (its depth ``z`` is ``-z_robot``) and its en-face axes
+    are turned by ``beam_rotation_deg`` about the beam. The default 0° puts the scan's x axis
+    along the needle's projection at home, as a rig is usually set up (it also keeps the forward
+    model fastest: an oblique needle costs it up to 4x per volume).
     """
     flip = np.diag([1.0, -1.0, -1.0])  # robot z up -> OCT z (depth) down
-    turn = _rotation(np.array([0.0, 0.0, math.radians(20.0)]))
+    turn = _rotation(np.array([0.0, 0.0, math.radians(_real_any("beam_rotation_deg", beam_rotation_deg))]))
     t = np.eye(4)
     t[:3, :3] = turn @ flip
     t[:3, 3] = [12_000.0, 9_000.0, 0.0]
@@ -167,13 +176,17 @@ class SimulatedOct:
         The true robot the scanner sees.
     nominal : Robot
         The nominal model, used only to place the scan field around the predicted tip
-        (prediction = nominal tip, shifted by the last measured offset from it).
+        (prediction = nominal tip, shifted by the offset measured at the nearest joints seen
+        so far; a lab's "where did I last see the tool").
     seed : int, default 0
         Seeds the registration error and every scan's speckle and noise.
-    shape : (int, int, int), default (128, 128, 256)
+    shape : (int, int, int), default (96, 96, 160)
         Voxels per scan (x, y, z).
-    voxel_um : (float, float, float), default (8, 8, 4)
-        Voxel size (µm); with the default shape a 1.02 × 1.02 × 1.02 mm field.
+    voxel_um : (float, float, float), default (10, 10, 5)
+        Voxel size (µm); with the default shape a 0.95 × 0.95 × 0.80 mm field around the
+        predicted tip: 1.5 M voxels, ~25 ms per scan and extraction on 2 cores, so the whole
+        default run (≈ 510 scans) stays well inside a minute, while the tip error stays below
+        1 µm on the forward model (the field only needs to hold the prediction's error, ≤ 0.2 mm).
     radius_um : float, default 100
         Needle radius (µm) of the simulated tool (a 33 G cannula is ~105 µm).
     oct_from_robot : (4, 4) array, optional
@@ -202,8 +215,8 @@ class SimulatedOct:
         nominal: Robot,
         *,
         seed: int = 0,
-        shape: tuple[int, int, int] = (128, 128, 256),
-        voxel_um: tuple[float, float, float] = (8.0, 8.0, 4.0),
+        shape: tuple[int, int, int] = (96, 96, 160),
+        voxel_um: tuple[float, float, float] = (10.0, 10.0, 5.0),
         radius_um: float = 100.0,
         oct_from_robot: ArrayLike | None = None,
         registration_error_deg: float = 0.05,
@@ -250,7 +263,9 @@ class SimulatedOct:
         self.min_inlier_fraction = _nonneg("min_inlier_fraction", min_inlier_fraction)
         self.radius_tolerance = _nonneg("radius_tolerance", radius_tolerance)
         self.edge_margin_um = _nonneg("edge_margin_um", edge_margin_um)
-        self._offset_mm = np.zeros(3)  # last measured tip minus the nominal prediction
+        # Where the tool was found before: joints and measured-minus-nominal tip offsets.
+        self._seen_q: list[NDArray[np.float64]] = []
+        self._seen_offset: list[NDArray[np.float64]] = []
         self.stats = ScanStats()
 
     # -- frames -------------------------------------------------------------------------
@@ -303,6 +318,14 @@ class SimulatedOct:
             return "the shaft does not leave the field: the tip direction is ambiguous"
         return None
 
+    def _nearest_offset(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        if not self._seen_q:
+            return np.zeros(3)
+        # Joint distance in mm of tip motion: yaw/pitch by the reach, roll by ~1 mm/rad.
+        w = np.array([20.0, 20.0, 1.0, 1.0])
+        d = np.abs((np.asarray(self._seen_q) - q) * w).sum(axis=1)
+        return self._seen_offset[int(np.argmin(d))]
+
     def measure(self, q: ArrayLike) -> NDArray[np.float64]:
         """Scan around the predicted tip, extract it, map it to the robot frame (mm).
 
@@ -312,7 +335,8 @@ class SimulatedOct:
             The tool was not found, or the scan failed the quality bar, after every retry.
         """
         qq = _joints(q)
-        predicted_mm = np.asarray(self.nominal.tip(qq), dtype=np.float64) + self._offset_mm
+        nominal_mm = np.asarray(self.nominal.tip(qq), dtype=np.float64)
+        predicted_mm = nominal_mm + self._nearest_offset(qq)
         centre = self._to_oct_est(predicted_mm)
         voxel = self.voxel_um
         reason = ""
@@ -326,7 +350,7 @@ class SimulatedOct:
                 reason = f"tool not found ({exc})"
                 self.stats.survey_scans += 1
                 try:
-                    res, origin = self._scan(qq, centre, self.voxel_um * 4.0)
+                    res, origin = self._scan(qq, centre, self.voxel_um * np.array([4.0, 4.0, 2.0]))
                 except self._oct.ToolNotFound:
                     continue
                 centre = origin + np.asarray(res.tip_um, dtype=np.float64)
@@ -335,7 +359,8 @@ class SimulatedOct:
             problem = self._problem(res, voxel)
             if problem is None:
                 tip_mm = self._to_robot_est(found)
-                self._offset_mm = tip_mm - np.asarray(self.nominal.tip(qq), dtype=np.float64)
+                self._seen_q.append(qq)
+                self._seen_offset.append(tip_mm - nominal_mm)
                 return tip_mm
             reason = problem
             centre = found  # re-centre on what was found and rescan

@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     sensor: Any
     if args.measure == "oct":
         sensor = SimulatedOct(truth, nominal, seed=args.seed)
-        noise_um = 3.0
+        noise_um = 2.0
     else:
         sensor = DirectSensor(truth, noise_um=args.noise_um, seed=args.seed)
         noise_um = max(args.noise_um, 0.5)
