@@ -189,6 +189,8 @@ class SimulatedOct:
         1 µm on the forward model (the field only needs to hold the prediction's error, ≤ 0.2 mm).
     radius_um : float, default 100
         Needle radius (µm) of the simulated tool (a 33 G cannula is ~105 µm).
+    expected_radius_um : float, optional
+        The radius the quality gate expects (default ``radius_um``): a lab's tool catalogue.
     oct_from_robot : (4, 4) array, optional
         True rigid transform from robot to OCT coordinates, both in µm (a robot point in mm is
         multiplied by 1000 first); default :func:`default_oct_from_robot`.
@@ -218,6 +220,7 @@ class SimulatedOct:
         shape: tuple[int, int, int] = (96, 96, 160),
         voxel_um: tuple[float, float, float] = (10.0, 10.0, 5.0),
         radius_um: float = 100.0,
+        expected_radius_um: float | None = None,
         oct_from_robot: ArrayLike | None = None,
         registration_error_deg: float = 0.05,
         registration_error_um: float = 10.0,
@@ -241,6 +244,7 @@ class SimulatedOct:
             raise ValueError(f"voxel_um: expected 3 positive voxel sizes, got {voxel_um!r}")
         self.voxel_um = vox
         self.radius_um = _nonneg("radius_um", radius_um)
+        self.expected_radius_um = self.radius_um if expected_radius_um is None else _nonneg("expected_radius_um", expected_radius_um)
         if oct_from_robot is None:
             t_true = default_oct_from_robot()
         else:
@@ -310,10 +314,10 @@ class SimulatedOct:
         frac = getattr(res, "inlier_fraction", None)
         if frac is not None and float(frac) < self.min_inlier_fraction:
             return f"inlier fraction {float(frac):.2f} < {self.min_inlier_fraction}"
-        if self.radius_um > 0:
-            rel = abs(float(res.radius_um) - self.radius_um) / self.radius_um
+        if self.expected_radius_um > 0:
+            rel = abs(float(res.radius_um) - self.expected_radius_um) / self.expected_radius_um
             if rel > self.radius_tolerance:
-                return f"fitted radius {float(res.radius_um):.1f} um, expected {self.radius_um} um"
+                return f"fitted radius {float(res.radius_um):.1f} um, expected {self.expected_radius_um} um"
         if getattr(res, "shaft_at_boundary", True) is False:
             return "the shaft does not leave the field: the tip direction is ambiguous"
         return None

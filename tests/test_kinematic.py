@@ -1,0 +1,216 @@
+"""The kinematic ILC: the paper's update, its convergence check, the loop and the command."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+import ilcrot
+from ilcrot import _core
+from ilcrot.kinematic import (
+    ConvergenceError,
+    ConvergenceWarning,
+    KinematicAlgorithm,
+    KinematicGrid,
+    KinematicILC,
+    KinematicProblem,
+)
+from ilcrot.sensors import DirectSensor
+
+TRUTH = ilcrot.Robot.iriss(ilcrot.IrissErrors.default())
+NOMINAL = ilcrot.Robot.iriss()
+
+
+def problem(seed: int = 0, noise_um: float = 3.0, nominal: ilcrot.Robot = NOMINAL, truth: ilcrot.Robot = TRUTH, **kw: object) -> KinematicProblem:
+    return KinematicProblem(nominal, DirectSensor(truth, noise_um=noise_um, seed=seed), truth=truth, **kw)  # type: ignore[arg-type]
+
+
+def cartesian_robot(tool_offset_mm: float = 0.4) -> ilcrot.Robot:
+    """Three prismatic joints then a roll: the tip is linear in q1..q3 at every roll."""
+    half = np.pi / 2
+    tool = np.eye(4)
+    tool[0, 3] = tool_offset_mm  # an eccentric tip: it orbits when q4 rolls
+    links = [
+        {"type": "P", "theta": 0.0, "alpha": -half},
+        {"type": "P", "theta": -half, "alpha": half},
+        {"type": "P", "theta": 0.0, "alpha": 0.0, "d": 5.0},
+        {"type": "R"},
+    ]
+    return ilcrot.Robot.from_dh(links, tool=tool)
+
+
+def test_one_update_with_the_exact_jacobian_and_unit_gain_removes_a_linear_error() -> None:
+    plant = cartesian_robot()
+    p = KinematicProblem(plant, DirectSensor(plant, noise_um=0.0), home=np.array([1.0, 2.0, 3.0, 0.0]), truth=plant)
+    for jac in ("analytic", "central"):
+        run = KinematicILC(p, KinematicAlgorithm(jacobian=jac, max_inner_iterations=1)).run(1)
+        assert run.max_um[0] > 700  # the 0.4 mm eccentric tip orbits by 0.8 mm
+        assert run.max_um[1] < 1e-6, f"{jac}: {run.max_um[1]} um left after one exact update"
+
+
+def test_the_inner_loop_makes_the_nominal_model_predict_the_commanded_correction() -> None:
+    q = KinematicGrid().joints()[:, 1:].reshape(-1, 4)
+    e = np.random.default_rng(3).normal(0, 0.4, (len(q), 3))
+    up = _core.kinematic_update(NOMINAL._chain, q, e, 0.7)
+    np.testing.assert_allclose(NOMINAL.tip(up.q) - NOMINAL.tip(q), 0.7 * e, atol=1e-8)
+    assert up.converged.all() and (up.damping == 0).all()
+    assert np.isfinite(up.condition).all() and (up.condition >= 1).all()
+    assert "KinematicUpdate(points=100" in repr(up)
+
+
+def test_the_paper_result_on_the_default_robot_for_several_seeds() -> None:
+    for seed in range(3):
+        run = KinematicILC(problem(seed)).run(4)
+        assert 700 < run.max_um[0] < 1000, "about 850 um peak at the start"
+        assert run.iterations_to(25.0) is not None and run.iterations_to(25.0) <= 4
+        assert run.rms_um[3] <= 10.0, "the goal beyond the paper: the noise floor in 3"
+        assert not run.convergence_violated
+
+
+def test_run_keeps_every_iteration() -> None:
+    run = KinematicILC(problem()).run(3)
+    nd, nr = run.grid.shape
+    assert run.q.shape == (4, nd, nr, 4) and run.tips_mm.shape == (4, nd, nr, 3)
+    assert run.errors_mm.shape == (4, nd, nr, 3) and len(run.rms_um) == len(run.max_um) == 4
+    assert run.contraction.shape == (3, nd, nr)
+    np.testing.assert_array_equal(run.q[0], run.grid.joints())
+    # the reference roll is never moved, the others are
+    np.testing.assert_array_equal(run.q[-1][:, 0], run.q[0][:, 0])
+    assert np.abs(run.q[-1][:, 1:, :3] - run.q[0][:, 1:, :3]).max() > 1e-3
+    np.testing.assert_array_equal(run.q[-1][..., 3], run.q[0][..., 3])
+    js = run.to_json()
+    assert js["rms_um"][0] > js["rms_um"][-1] and len(js["q_final"]) == nd
+
+
+def test_a_gain_that_breaks_the_convergence_condition_is_reported() -> None:
+    with pytest.warns(ConvergenceWarning) as record:
+        run = KinematicILC(problem(), KinematicAlgorithm(learning_gain=2.5)).run(2)
+    assert any("learning_gain=2.5" in str(w.message) and "nominal" in str(w.message) for w in record)
+    assert run.convergence_violated and run.violations
+    assert run.rms_um[-1] > run.rms_um[0]
+    with pytest.raises(ConvergenceError, match="learning_gain"):
+        KinematicILC(problem(), KinematicAlgorithm(learning_gain=2.5, on_violation="raise")).run(2)
+
+
+def test_a_gain_the_nominal_model_accepts_but_the_plant_does_not_is_caught_from_the_data() -> None:
+    # The nominal model thinks the reach is 7 mm (true 20): alpha = 1 on it overshoots ~3x.
+    bad = ilcrot.Robot.iriss(tip_distance_mm=7.0)
+    with pytest.warns(ConvergenceWarning) as record:
+        run = KinematicILC(problem(nominal=bad), KinematicAlgorithm()).run(2)
+    assert any("estimated" in str(w.message) for w in record)
+    assert not any("nominal model" in str(w.message) for w in record)
+    assert run.convergence_violated
+    assert np.nanmax(run.contraction[1]) > 1.0
+
+
+def test_a_convergent_gain_raises_no_warning() -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ConvergenceWarning)
+        run = KinematicILC(problem(), KinematicAlgorithm(learning_gain=0.5)).run(2)
+    assert run.rms_um[2] < 0.3 * run.rms_um[0]
+    assert np.nanmax(run.contraction) < 0.6
+
+
+def test_the_learned_jacobian_rescues_a_30_percent_wrong_model() -> None:
+    wrong = ilcrot.Robot.iriss(tip_distance_mm=14.0)
+    plain = KinematicILC(problem(nominal=wrong)).run(4)
+    learned = KinematicILC(problem(nominal=wrong), KinematicAlgorithm(learn_jacobian=True)).run(4)
+    assert plain.iterations_to(25.0) in (4, 5, None)
+    assert learned.iterations_to(25.0) == 2
+    # its contraction estimate sees the model error
+    assert 0.3 < np.nanmax(plain.contraction[1]) < 0.6
+
+
+def test_scan_averaging_lowers_the_noise_floor() -> None:
+    one = KinematicILC(problem(noise_um=6.0)).run(3)
+    four = KinematicILC(problem(noise_um=6.0), KinematicAlgorithm(scan_averages=4, noise_um=6.0)).run(3)
+    assert four.rms_um[-1] < 0.65 * one.rms_um[-1]
+
+
+def test_analytic_and_central_jacobians_learn_the_same() -> None:
+    a = KinematicILC(problem(), KinematicAlgorithm(jacobian="analytic")).run(2)
+    c = KinematicILC(problem(), KinematicAlgorithm(jacobian="central")).run(2)
+    np.testing.assert_allclose(a.q, c.q, atol=1e-9)
+
+
+def test_same_seed_same_bits() -> None:
+    a = KinematicILC(problem(seed=7)).run(2)
+    b = KinematicILC(problem(seed=7)).run(2)
+    np.testing.assert_array_equal(a.q, b.q)
+    assert a.rms_um == b.rms_um
+
+
+def test_a_sensor_that_raises_stops_the_run_with_its_message() -> None:
+    class Broken:
+        def measure(self, q: object) -> np.ndarray:
+            raise ilcrot.sensors.ScanRejected("no tool in view")
+
+    with pytest.raises(ValueError, match="no tool in view"):
+        KinematicILC(KinematicProblem(NOMINAL, Broken())).run(1)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [
+        ({"learning_gain": 0.0}, "learning_gain"),
+        ({"learning_gain": float("nan")}, "learning_gain"),
+        ({"jacobian": "forward"}, "jacobian"),
+        ({"step": -1.0}, "step"),
+        ({"damping": -1.0}, "damping"),
+        ({"condition_limit": 0.5}, "condition_limit"),
+        ({"inner_tolerance_mm": 0.0}, "inner_tolerance_mm"),
+        ({"max_inner_iterations": 0}, "max_inner_iterations"),
+        ({"scan_averages": 0}, "scan_averages"),
+        ({"on_violation": "ignore"}, "on_violation"),
+        ({"noise_um": 0.0}, "noise_um"),
+    ],
+)
+def test_bad_algorithm_settings_name_the_argument(kwargs: dict[str, object], name: str) -> None:
+    with pytest.raises(ValueError, match=f"^{name}"):
+        KinematicAlgorithm(**kwargs)  # type: ignore[arg-type]
+
+
+def test_bad_problems_and_grids_name_the_argument() -> None:
+    with pytest.raises(ValueError, match="^roll_deg"):
+        KinematicGrid(roll_deg=(0.0, 10.0, 10.0))
+    with pytest.raises(ValueError, match="^roll_deg"):
+        KinematicGrid(roll_deg=(0.0,))
+    with pytest.raises(ValueError, match="^depth_mm"):
+        KinematicGrid(depth_mm=())
+    with pytest.raises(TypeError, match="^sensor"):
+        KinematicProblem(NOMINAL, object())  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="^robot"):
+        KinematicProblem("iriss", DirectSensor(TRUTH))  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="^home"):
+        KinematicProblem(NOMINAL, DirectSensor(TRUTH), home=np.zeros(3))
+    with pytest.raises(ValueError, match="^iterations"):
+        KinematicILC(problem()).run(-1)
+    with pytest.raises(ValueError, match="^error_mm"):
+        _core.kinematic_update(NOMINAL._chain, np.zeros((2, 4)), np.zeros((3, 3)), 1.0)
+    with pytest.raises(ValueError, match="^q"):
+        _core.kinematic_update(NOMINAL._chain, np.zeros((2, 3)), np.zeros((2, 3)), 1.0)
+
+
+def test_grid_from_ranges_is_the_paper_grid() -> None:
+    g = KinematicGrid.from_ranges()
+    assert g == KinematicGrid() and g.shape == (5, 21)
+    assert KinematicGrid.from_ranges(1.0, 0.25, 180.0, 20.0).shape == (5, 10)
+
+
+def test_command_writes_the_design_json(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    out = tmp_path / "k.json"
+    r = subprocess.run(
+        [sys.executable, "-m", "ilcrot", "kinematic", "--measure", "direct", "--seed", "2", "--iterations", "3", "--json", str(out)],
+        capture_output=True, text=True, check=True,
+    )
+    data = json.loads(out.read_text())
+    assert len(data["rms_um"]) == len(data["max_um"]) == 4
+    assert data["rms_um"][0] > 400 and data["rms_um"][-1] < 25
+    assert "iteration 3" in r.stderr
+    bad = subprocess.run([sys.executable, "-m", "ilcrot", "kinematic", "--iterations", "-1"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "--iterations" in bad.stderr
