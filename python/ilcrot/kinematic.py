@@ -592,7 +592,7 @@ class KinematicILC:
             damping=stack(damp_hist, 0.0),
             convergence_violated=bool(violations),
             violations=violations,
-            scans=stats.as_dict() if hasattr(stats, "as_dict") else {},
+            scans=stats.as_dict() if stats is not None and hasattr(stats, "as_dict") else {},
             elapsed_s=time.perf_counter() - t0,
         )
 
