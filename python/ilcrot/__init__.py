@@ -24,9 +24,20 @@ from ilcrot._core import (
     phase_only_filter,
     zero_phase_lowpass,
 )
+from ilcrot.kinematic import (
+    ConvergenceWarning,
+    KinematicAlgorithm,
+    KinematicGrid,
+    KinematicILC,
+    KinematicProblem,
+    KinematicRun,
+)
+from ilcrot.sensors import DirectSensor, SimulatedOct, TipSensor
+from ilcrot.trajectory import JointTable, joint_trajectory
 
 __all__ = [
     "__version__",
+    "oct",
     # kinematics (issue 2)
     "IRISS_HOME",
     "IRISS_TIP_DISTANCE_MM",
@@ -41,4 +52,16 @@ __all__ = [
     "zero_phase_lowpass",
     # OCT (issue 3)
     "oct",
+    # kinematic ILC (issue 4)
+    "ConvergenceWarning",
+    "DirectSensor",
+    "JointTable",
+    "KinematicAlgorithm",
+    "KinematicGrid",
+    "KinematicILC",
+    "KinematicProblem",
+    "KinematicRun",
+    "SimulatedOct",
+    "TipSensor",
+    "joint_trajectory",
 ]
