@@ -22,6 +22,7 @@ from ilcrot import __version__
 COMMANDS: dict[str, str] = {
     "dynamic": "dynamic",
     "kinematic": "kinematic",
+    "scenario": "scenario",
     "tip": "tip",
 }
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from collections.abc import Mapping
@@ -96,8 +97,11 @@ def _check_range(key: str, value: float, meta: Mapping[str, Any]) -> None:
         raise ConfigError(f"{key}: expected a value <= {hi}, got {value!r}")
 
 
-def _coerce(key: str, tp: Any, value: Any, meta: Mapping[str, Any]) -> Any:
-    """Return ``value`` converted to ``tp``, or raise ConfigError naming ``key``."""
+def _coerce(key: str, tp: Any, value: Any, meta: Mapping[str, Any], base: Any = None) -> Any:
+    """Return ``value`` converted to ``tp``, or raise ConfigError naming ``key``.
+
+    ``base`` is the current value of the field: a partial table for a dataclass field keeps
+    the keys it does not name from it."""
     origin = typing.get_origin(tp)
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(tp)
@@ -108,7 +112,7 @@ def _coerce(key: str, tp: Any, value: Any, meta: Mapping[str, Any]) -> Any:
             if arg is type(None):
                 continue
             try:
-                return _coerce(key, arg, value, meta)
+                return _coerce(key, arg, value, meta, base)
             except ConfigError as exc:
                 errors.append(str(exc))
         raise ConfigError(errors[0] if len(errors) == 1 else f"{key}: {'; '.join(errors)}")
@@ -122,7 +126,7 @@ def _coerce(key: str, tp: Any, value: Any, meta: Mapping[str, Any]) -> Any:
             return value
         if not isinstance(value, Mapping):
             raise ConfigError(f"{key}: expected a table of {_type_name(tp)} settings, got {value!r}")
-        return from_dict(tp, value, path=key)
+        return from_dict(tp, value, path=key, base=base if isinstance(base, tp) else None)
     if tp is bool:
         if not isinstance(value, bool):
             raise ConfigError(f"{key}: expected true or false, got {value!r}")
@@ -160,11 +164,20 @@ def _coerce(key: str, tp: Any, value: Any, meta: Mapping[str, Any]) -> Any:
     raise ConfigError(f"{key}: unsupported configuration type {_type_name(tp)}")  # pragma: no cover
 
 
-def from_dict(cls: type[T], data: Mapping[str, Any], *, path: str = "") -> T:
+def _default_instance(cls: type) -> Any:
+    try:
+        return cls()
+    except TypeError:  # required fields: there is no default instance
+        return None
+
+
+def from_dict(cls: type[T], data: Mapping[str, Any], *, path: str = "", base: T | None = None) -> T:
     """Build the configuration dataclass ``cls`` from a nested mapping.
 
-    Keys missing from ``data`` take their defaults; unknown keys, wrong types and values out
-    of range raise :class:`ConfigError` naming the dotted key (prefixed by ``path``).
+    Keys missing from ``data`` keep their value in ``base`` (default: ``cls()``, the
+    defaults), at every depth: a table naming one key of a nested section changes only that
+    key. Unknown keys, wrong types and values out of range raise :class:`ConfigError` naming
+    the dotted key (prefixed by ``path``).
     """
     if not dataclasses.is_dataclass(cls):
         raise TypeError(f"cls: expected a dataclass type, got {cls!r}")
@@ -177,10 +190,13 @@ def from_dict(cls: type[T], data: Mapping[str, Any], *, path: str = "") -> T:
         where = f"{path}." if path else ""
         known = ", ".join(sorted(fields))
         raise ConfigError(f"{where}{unknown[0]}: unknown key (known keys here: {known})")
-    kwargs = {}
+    if base is None:
+        base = _default_instance(cls)
+    kwargs = {} if base is None else {name: getattr(base, name) for name in fields}
     for name, value in data.items():
         key = f"{path}.{name}" if path else name
-        kwargs[name] = _coerce(key, hints[name], value, fields[name].metadata)
+        current = None if base is None else getattr(base, name)
+        kwargs[name] = _coerce(key, hints[name], value, fields[name].metadata, current)
     try:
         return cls(**kwargs)
     except ConfigError:
@@ -233,6 +249,56 @@ def _comment(meta: Mapping[str, Any]) -> str:
     return " ".join(p for p in parts if p)
 
 
+def _first_paragraph(text: str | None) -> str:
+    lines = []
+    for line in (text or "").strip().splitlines():
+        if not line.strip():
+            break
+        lines.append(line.strip())
+    return " ".join(lines)
+
+
+def _numpydoc_fields(cls: type) -> dict[str, str]:
+    """Field descriptions from the ``Parameters`` / ``Attributes`` section of a numpydoc class
+    docstring: ``name : type`` followed by indented text (first sentence kept)."""
+    doc = (cls.__doc__ or "").expandtabs()
+    out: dict[str, str] = {}
+    lines = doc.splitlines()
+    in_section = False
+    names: list[str] = []
+    text: list[str] = []
+    base_indent = 0
+
+    def flush() -> None:
+        if names and text:
+            sentence = re.split(r"(?<=[\w)\]])\.\s+(?=[A-Z])", " ".join(text))[0].rstrip(".")
+            for n in names:
+                out.setdefault(n, sentence)
+
+    for i, line in enumerate(lines):
+        stripped = line.strip()
+        if stripped in ("Parameters", "Attributes") and i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}:
+            flush()
+            in_section, names, text = True, [], []
+            base_indent = len(line) - len(line.lstrip())
+            continue
+        if not in_section or set(stripped) == {"-"}:
+            continue
+        indent = len(line) - len(line.lstrip())
+        if stripped and indent == base_indent:
+            if i + 1 < len(lines) and set(lines[i + 1].strip()) == {"-"}:  # the next section
+                flush()
+                in_section, names, text = False, [], []
+                continue
+            flush()
+            names = [n.strip() for n in stripped.split(":")[0].split(",")]
+            text = []
+        elif stripped and indent > base_indent:
+            text.append(stripped)
+    flush()
+    return out
+
+
 def to_toml(obj: Any, *, header: str = "") -> str:
     """Write a configuration dataclass as commented TOML that :func:`load_toml` reads back."""
     lines: list[str] = [f"# {line}" if line else "#" for line in header.splitlines()]
@@ -240,19 +306,23 @@ def to_toml(obj: Any, *, header: str = "") -> str:
     def emit(node: Any, table: str) -> None:
         scalars = [f for f in dataclasses.fields(node) if not dataclasses.is_dataclass(getattr(node, f.name))]
         tables = [f for f in dataclasses.fields(node) if dataclasses.is_dataclass(getattr(node, f.name))]
+        described = _numpydoc_fields(type(node))
         if table and scalars:
             if lines:
                 lines.append("")
-            doc = (type(node).__doc__ or "").strip().splitlines()
+            doc = _first_paragraph(type(node).__doc__)
             if doc:
-                lines.append(f"# {doc[0]}")
+                lines.append(f"# {doc}")
             lines.append(f"[{table}]")
         for f in scalars:
             value = getattr(node, f.name)
+            meta = f.metadata if f.metadata.get("doc") else {**f.metadata, "doc": described.get(f.name, "")}
+            comment = _comment(meta)
+            tail = f"  # {comment}" if comment else ""
             if value is None:  # TOML has no null: an unset optional value is left at its default
-                lines.append(f"# {f.name} = (unset)  # {_comment(f.metadata)}".rstrip())
+                lines.append(f"# {f.name} = (unset){tail}")
             else:
-                lines.append(f"{f.name} = {_toml_value(value)}  # {_comment(f.metadata)}".rstrip())
+                lines.append(f"{f.name} = {_toml_value(value)}{tail}")
         for f in tables:
             emit(getattr(node, f.name), f"{table}.{f.name}" if table else f.name)
 

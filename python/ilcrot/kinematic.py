@@ -89,7 +89,16 @@ def _axis(name: str, values: ArrayLike) -> tuple[float, ...]:
 class KinematicGrid:
     """The grid of insertion depths and roll angles (paper: roll 0-200° in 10°, depth 0-2 mm
     in 0.5 mm). Both are offsets from the home pose: q3 = q3_home + depth, q4 = q4_home + roll.
-    The first roll is the reference orientation."""
+    The first roll is the reference orientation.
+
+    Attributes
+    ----------
+    depth_mm : tuple of float
+        Insertion depths of the grid, mm beyond the home insertion, strictly increasing.
+    roll_deg : tuple of float
+        Roll angles of the grid, degrees from the home roll, strictly increasing; the first is
+        the reference orientation.
+    """
 
     depth_mm: tuple[float, ...] = (0.0, 0.5, 1.0, 1.5, 2.0)
     roll_deg: tuple[float, ...] = tuple(float(r) for r in range(0, 201, 10))
