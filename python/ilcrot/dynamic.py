@@ -21,6 +21,7 @@ norm-optimal update beside phase-only.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
@@ -613,12 +614,13 @@ class DynamicILC:
                         float(np.abs(outputs[-1][j, a:b]).max()), float(lim.position_max),
                         float(np.abs(E[-1, j, a:b]).max()), float(np.abs(E[-1, j, a:b]).max()),
                     ))
-        final = E[-1]
+        # Each segment's residual: the largest error left in it after the last iteration.
+        names = list(p.names or ())
+        fs = p.fs_hz
         segments = [
-            InfeasibleSegment(s.joint, s.unit, s.kind, s.start_s, s.end_s, s.demand, s.limit,
-                              s.excess, float(np.abs(final[p.names.index(s.joint),  # type: ignore[union-attr]
-                                      int(s.start_s * p.fs_hz):max(int(s.end_s * p.fs_hz), int(s.start_s * p.fs_hz) + 1)]).max()))
-            for s in segments
+            dataclasses.replace(seg, max_error=float(np.abs(E[-1, names.index(seg.joint),
+                int(seg.start_s * fs):max(int(seg.end_s * fs), int(seg.start_s * fs) + 1)]).max()))
+            for seg in segments
         ]
         assert self.h is not None
         return DynamicILCResult(
