@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 from dataclasses import dataclass, field
 from typing import Literal, Sequence
 
@@ -31,6 +30,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ilcrot import _core
+from ilcrot.dynamic_certificate import Certificate, ConvergenceWarning, certify
+from ilcrot.saturation import InfeasibleSegment, dilate, dilate_rows, runs
 from ilcrot.servo import JointServo, ServoParams
 
 __all__ = [
@@ -47,10 +48,6 @@ __all__ = [
 ]
 
 Array = NDArray[np.float64]
-
-
-class ConvergenceWarning(UserWarning):
-    """The certificate found frequencies where ``|Q (1 - gain F G)| > 1``: learning may diverge."""
 
 
 @dataclass(frozen=True)
@@ -210,99 +207,6 @@ class DynamicProblem:
 
 
 @dataclass(frozen=True)
-class Certificate:
-    """Per-frequency convergence certificate of one joint (see ``ilc_core::certificate``).
-
-    ``contraction[i] = |Q(w_i)| |1 - gain L(w_i) G(w_i)|`` at ``freq_hz[i]``; learning
-    contracts the error where it is below 1. ``max_safe_gain`` is the largest gain keeping it
-    at or below 1 everywhere. ``plant`` says which model ``G`` was: ``"identified"`` (the FIR
-    from the step run) or ``"true"`` (the simulated servo's linear model).
-    """
-
-    joint: str
-    plant: str
-    gain: float
-    freq_hz: Array
-    q_gain: Array
-    contraction: Array
-    max_safe_gain: float
-
-    @property
-    def max_contraction(self) -> float:
-        """The largest contraction factor over the grid."""
-        return float(self.contraction.max())
-
-    @property
-    def converges(self) -> bool:
-        """Whether the contraction stays at or below 1 (to rounding) at every frequency."""
-        return self.max_contraction <= 1.0 + 1e-9
-
-    def divergent_band_hz(self) -> tuple[float, float] | None:
-        """The lowest and highest frequency where the contraction exceeds 1, or None."""
-        bad = self.freq_hz[self.contraction > 1.0 + 1e-9]
-        return (float(bad.min()), float(bad.max())) if bad.size else None
-
-
-def certify(
-    h_model: Array,
-    g_plant: Array,
-    gain: float,
-    *,
-    joint: str = "q",
-    plant: str = "identified",
-    method: str = "phase_only",
-    rho: float = 0.05,
-    cutoff_hz: float | None = None,
-    fs_hz: float = 1000.0,
-    order: int = 2,
-    n_freq: int = 2049,
-    warn: bool = True,
-) -> Certificate:
-    """Certificate of ``u <- Q(u + gain L e)`` with ``L`` from ``h_model`` on the plant ``g_plant``.
-
-    Warns with :class:`ConvergenceWarning` (unless ``warn=False``) where the contraction
-    exceeds 1, naming the band and the largest safe gain.
-    """
-    f, qg, c, gmax = _core.convergence_certificate(
-        np.asarray(h_model, dtype=np.float64), np.asarray(g_plant, dtype=np.float64), gain,
-        method=method, rho=rho, cutoff_hz=cutoff_hz, fs_hz=fs_hz, order=order, n_freq=n_freq,
-    )
-    cert = Certificate(joint, plant, float(gain), f, qg, c, float(gmax))
-    band = cert.divergent_band_hz()
-    if warn and band is not None:
-        warnings.warn(
-            f"{joint}: learning gain {gain} on the {plant} plant gives |Q(1 - gain F G)| up to "
-            f"{cert.max_contraction:.3f} > 1 between {band[0]:.1f} and {band[1]:.1f} Hz; "
-            f"the largest safe gain is {cert.max_safe_gain:.3f}",
-            ConvergenceWarning,
-            stacklevel=2,
-        )
-    return cert
-
-
-@dataclass(frozen=True)
-class InfeasibleSegment:
-    """A stretch of the trajectory one actuator cannot follow.
-
-    ``kind`` is ``"position"`` (the reference leaves the position range), ``"rate"`` (it asks
-    more than the top speed) or ``"output"`` (the output sat at a limit during learning).
-    ``demand`` and ``limit`` are the worst value asked and the one available (unit, or unit/s
-    for ``"rate"``); ``excess = |demand| - |limit|``; ``max_error`` the largest tracking error
-    left in the segment at the end of the run.
-    """
-
-    joint: str
-    unit: str
-    kind: str
-    start_s: float
-    end_s: float
-    demand: float
-    limit: float
-    excess: float
-    max_error: float
-
-
-@dataclass(frozen=True)
 class DynamicILCResult:
     """Every iteration of a run: index 0 is before learning, ``k`` after ``k`` updates.
 
@@ -337,25 +241,6 @@ class DynamicILCResult:
         m = self.max_error_reachable if reachable_only else self.max_error
         return m * scale[None, :]
 
-
-
-def _runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
-    """Contiguous ``True`` stretches of a 1-D mask as (start, stop) index pairs."""
-    if not mask.any():
-        return []
-    d = np.diff(np.concatenate(([0], mask.astype(np.int8), [0])))
-    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
-
-
-def _dilate(mask: NDArray[np.bool_], before: int, after: int) -> NDArray[np.bool_]:
-    out = mask.copy()
-    for a, b in _runs(mask):
-        out[max(0, a - before) : min(mask.size, b + after)] = True
-    return out
-
-
-def _dilate_rows(mask: NDArray[np.bool_], by: int) -> NDArray[np.bool_]:
-    return np.stack([_dilate(row, by, by) for row in mask])
 
 
 class DynamicILC:
@@ -496,7 +381,7 @@ class DynamicILC:
                     # Unreachable positions cannot be learned; a too-fast stretch is reported
                     # and frozen only where the output is seen at the rate limit.
                     mask[j] |= bad
-                for a, b in _runs(bad):
+                for a, b in runs(bad):
                     k = a + int(np.argmax(excess[a:b]))
                     lval = limit if limit is not None else (
                         lim.position_max if r[j, k] > lim.position_max else lim.position_min
@@ -604,8 +489,8 @@ class DynamicILC:
         E = np.stack(errors)
         if aware:
             for j in range(r.shape[0]):
-                extra = out_frozen[j] & ~_dilate(ref_mask[j], 200, 200)
-                for a, b in _runs(extra):
+                extra = out_frozen[j] & ~dilate(ref_mask[j], 200, 200)
+                for a, b in runs(extra):
                     if b - a < 3:
                         continue
                     lim = p.limits[j]  # type: ignore[index]
