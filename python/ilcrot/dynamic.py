@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
+from typing import Any, Literal, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -527,3 +527,53 @@ class DynamicILC:
         ys = [np.asarray(self.problem.servo.run(command)) for _ in range(repeats)]
         diffs = [np.abs(ys[i] - ys[i + 1]).max(axis=1) / math.sqrt(2) for i in range(repeats - 1)]
         return np.mean(diffs, axis=0)
+
+
+def _segment_json(s: InfeasibleSegment) -> dict[str, Any]:
+    """An infeasible segment in display units (deg, deg/s for revolute joints)."""
+    k = 180.0 / math.pi if s.unit == "rad" else 1.0
+    unit = "deg" if s.unit == "rad" else "mm"
+    return {"joint": s.joint, "kind": s.kind, "start_s": s.start_s, "end_s": s.end_s,
+            "unit": unit + ("/s" if s.kind == "rate" else ""), "demand": s.demand * k,
+            "limit": s.limit * k, "excess": s.excess * k, "max_error": s.max_error * k}
+
+
+def result_json(result: DynamicILCResult, problem: DynamicProblem, *, noise_floor: Array | None = None) -> dict[str, Any]:
+    """The DESIGN.md dynamic JSON of a run: ``{"joints": [{"name", "unit", "max_error": [...]},
+    ...], ...}``, index 0 before learning, ``k`` after ``k`` updates, in display units (deg for
+    revolute joints, mm for prismatic ones); ``noise_floor`` (joint units, e.g. from
+    :meth:`DynamicILC.noise_floor`) adds each joint's non-repeatable floor."""
+    shown = result.max_error_display()
+    reachable = result.max_error_display(reachable_only=True)
+    scale = np.array([180.0 / math.pi if u == "rad" else 1.0 for u in result.units])
+    joints = []
+    for j, (n, u) in enumerate(zip(result.names, result.units)):
+        entry: dict[str, Any] = {
+            "name": n,
+            "unit": "deg" if u == "rad" else "mm",
+            "max_error": [float(v) for v in shown[:, j]],
+            "max_error_reachable": [float(v) for v in reachable[:, j]],
+        }
+        if noise_floor is not None:
+            entry["noise_floor"] = float(np.asarray(noise_floor)[j] * scale[j])
+        joints.append(entry)
+    config = result.config
+    return {
+        "joints": joints,
+        "method": result.method,
+        "learning_gain": config.learning_gain,
+        "taps": config.taps,
+        "window": config.window,
+        "q_filter": {"cutoff_hz": config.cutoff_hz, "order": config.order},
+        "saturation_aware": config.saturation_aware,
+        "fs_hz": problem.fs_hz,
+        "n_samples": int(problem.reference.shape[1]),
+        "certificate": [
+            {"joint": c.joint, "plant": c.plant, "max_contraction": c.max_contraction,
+             "max_safe_gain": c.max_safe_gain, "converges": c.converges}
+            for c in result.certificates
+        ],
+        "converges": result.converges,
+        "feasible": result.feasible,
+        "infeasible": [_segment_json(s) for s in result.infeasible],
+    }

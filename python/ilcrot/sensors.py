@@ -330,6 +330,40 @@ class SimulatedOct:
         d = np.abs((np.asarray(self._seen_q) - q) * w).sum(axis=1)
         return self._seen_offset[int(np.argmin(d))]
 
+    def set_registration(self, registration: Any) -> None:
+        """Use an estimated OCT-to-robot registration from now on.
+
+        ``registration`` is what :func:`ilcrot.oct.register_oct_to_robot` returns (a ``Rigid``
+        with ``p_mm = 1e-3 * R @ p_um + t_mm``), e.g. fitted to tips measured with
+        :meth:`measure_oct_um` at commanded poses. It replaces the seeded calibration error.
+        """
+        rot = np.asarray(getattr(registration, "rotation", None), dtype=np.float64)
+        t_mm = np.asarray(getattr(registration, "translation", None), dtype=np.float64)
+        if rot.shape != (3, 3) or t_mm.shape != (3,) or not (np.isfinite(rot).all() and np.isfinite(t_mm).all()):
+            raise ValueError("registration: expected a Rigid with a finite (3, 3) rotation and (3,) translation")
+        if not np.allclose(rot @ rot.T, np.eye(3), atol=1e-9) or np.linalg.det(rot) < 0:
+            raise ValueError("registration: expected a proper rotation (orthonormal, det +1)")
+        self._r_est = rot.T.copy()
+        self._t_est = -self._r_est @ (1000.0 * t_mm)
+        self._seen_q.clear()
+        self._seen_offset.clear()
+
+    def registration_error(self) -> tuple[float, float]:
+        """How far the estimated registration is from the truth: (rotation in degrees,
+        translation in µm at the robot origin). Only a simulation can know this."""
+        d_rot = self._r_est @ self._r_true.T
+        angle = float(np.degrees(np.arccos(np.clip((np.trace(d_rot) - 1.0) / 2.0, -1.0, 1.0))))
+        return angle, float(np.linalg.norm(self._t_est - self._t_true))
+
+    def measure_oct_um(self, q: ArrayLike) -> NDArray[np.float64]:
+        """The tip as the scanner reports it: (3,) µm in the OCT frame, before registration.
+
+        The scan field is still placed with the current registration estimate; a
+        registration needs only a rough one (the field is ~1 mm wide and lost tools are
+        surveyed).
+        """
+        return self._to_oct_est(self.measure(q))
+
     def measure(self, q: ArrayLike) -> NDArray[np.float64]:
         """Scan around the predicted tip, extract it, map it to the robot frame (mm).
 

@@ -29,20 +29,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "roll becomes infeasible)")
 
 
-def _segment(s: Any) -> dict[str, Any]:
-    """An infeasible segment in display units (deg, deg/s for revolute joints)."""
-    k = 180.0 / math.pi if s.unit == "rad" else 1.0
-    unit = "deg" if s.unit == "rad" else "mm"
-    return {"joint": s.joint, "kind": s.kind, "start_s": s.start_s, "end_s": s.end_s,
-            "unit": unit + ("/s" if s.kind == "rate" else ""), "demand": s.demand * k,
-            "limit": s.limit * k, "excess": s.excess * k, "max_error": s.max_error * k}
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the loop and write the JSON; progress goes to stderr."""
-    import numpy as np
-
-    from ilcrot.dynamic import DynamicILC, DynamicILCConfig, DynamicProblem
+    from ilcrot.dynamic import DynamicILC, DynamicILCConfig, DynamicProblem, result_json
     from ilcrot.fast_trajectory import paper_trajectory
     from ilcrot.servo import SimulatedServo, iriss_servos
 
@@ -60,36 +49,9 @@ def run(args: argparse.Namespace) -> int:
     ilc = DynamicILC(DynamicProblem(paper_trajectory(), servo), config)
     print("dynamic ILC: identifying each joint from a step run", file=sys.stderr)
     res = ilc.run(args.iterations, progress=True)
-    shown = res.max_error_display()
-    reachable = res.max_error_display(reachable_only=True)
-    scale = np.array([180.0 / math.pi if u == "rad" else 1.0 for u in res.units])
-    floor = ilc.noise_floor(res.commands[-1]) * scale
-    out: dict[str, Any] = {
-        "joints": [
-            {"name": n, "unit": "deg" if u == "rad" else "mm",
-             "max_error": [float(v) for v in shown[:, j]],
-             "max_error_reachable": [float(v) for v in reachable[:, j]],
-             "noise_floor": float(floor[j])}
-            for j, (n, u) in enumerate(zip(res.names, res.units))
-        ],
-        "method": res.method,
-        "learning_gain": config.learning_gain,
-        "taps": config.taps,
-        "window": config.window,
-        "q_filter": {"cutoff_hz": config.cutoff_hz, "order": config.order},
-        "saturation_aware": config.saturation_aware,
-        "seed": args.seed,
-        "fs_hz": ilc.problem.fs_hz,
-        "n_samples": int(ilc.problem.reference.shape[1]),
-        "certificate": [
-            {"joint": c.joint, "plant": c.plant, "max_contraction": c.max_contraction,
-             "max_safe_gain": c.max_safe_gain, "converges": c.converges}
-            for c in res.certificates
-        ],
-        "converges": res.converges,
-        "feasible": res.feasible,
-        "infeasible": [_segment(s) for s in res.infeasible],
-    }
+    floor = ilc.noise_floor(res.commands[-1])
+    out = result_json(res, ilc.problem, noise_floor=floor)
+    out["seed"] = args.seed
     text = json.dumps(out, indent=2)
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
