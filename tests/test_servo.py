@@ -43,9 +43,11 @@ def test_default_servos_give_the_papers_starting_errors() -> None:
 
 def test_position_limits_stop_the_joint() -> None:
     u = np.zeros((4, 2000))
-    u[3, 100:] = math.radians(300.0)
+    u[1] = math.radians(60.0)  # the home pitch, inside q2's range
+    u[3, 100:] = math.radians(400.0)
     y = SimulatedServo(seed=0).run(u)
-    assert y[3].max() <= math.radians(170.0 + 0.02)  # the limit, plus encoder noise
+    assert y[3].max() <= math.radians(360.0 + 0.02)  # the limit, plus encoder noise
+    assert y[3, -1] >= math.radians(360.0 - 0.02)
 
 
 def test_bad_inputs_raise_value_errors() -> None:

@@ -20,6 +20,7 @@ from ilcrot import __version__
 
 #: command name -> module under ilcrot.commands
 COMMANDS: dict[str, str] = {
+    "demo": "demo",
     "dynamic": "dynamic",
     "kinematic": "kinematic",
     "scenario": "scenario",

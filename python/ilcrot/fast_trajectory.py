@@ -33,7 +33,7 @@ class PaperTrajectory:
     insertion_mm : float
         q3 travel, mm, as a minimum-jerk ramp over the whole trajectory (0 -> 2 mm).
     home : tuple of 4 floats
-        Start pose (q1 deg, q2 deg, q3 mm, q4 deg).
+        Start pose (q1 deg, q2 deg, q3 mm, q4 deg); default the IRISS home pose (pitch 60 deg).
     yaw_deg, pitch_deg, insertion_comp_mm : tuple of (harmonic, amplitude, phase_rad)
         Compensating terms of q1, q2, q3: harmonics of the roll frequency. Defaults: yaw
         2.0 deg at 1x and 0.4 deg at 2x; pitch 1.6 deg at 1x and 0.3 deg at 2x; insertion
@@ -54,7 +54,7 @@ class PaperTrajectory:
     roll_amplitude_deg: float = 100.0
     roll_freq_hz: float = 1.0
     insertion_mm: float = 2.0
-    home: tuple[float, float, float, float] = (0.0, 0.0, 10.0, 0.0)
+    home: tuple[float, float, float, float] = (0.0, 60.0, 0.0, 0.0)
     yaw_deg: tuple[tuple[int, float, float], ...] = ((1, 2.0, 0.3), (2, 0.4, 1.1))
     pitch_deg: tuple[tuple[int, float, float], ...] = ((1, 1.6, -1.2), (2, 0.3, 0.4))
     insertion_comp_mm: tuple[tuple[int, float, float], ...] = ((1, 0.15, 0.7), (2, 0.05, -0.5))

@@ -145,7 +145,7 @@ def rms_per_iteration(
     if threshold_um is not None:
         ax.axhline(threshold_um, color="C3", ls=":", label=f"{threshold_um:.0f} µm")
     if noise_floor_um is not None:
-        ax.axhline(noise_floor_um, color="0.5", ls="-.", label=f"measurement noise {noise_floor_um:.1f} µm")
+        ax.axhline(noise_floor_um, color="0.5", ls="-.", label=f"measurement repeatability {noise_floor_um:.2g} µm")
     ax.set_yscale("log")
     ax.set_xlabel("kinematic ILC iteration")
     ax.set_ylabel("tip error over the grid [µm]")
@@ -188,7 +188,7 @@ def tool_in_volume(
     im = ax_b.imshow(vol[:, j, :].T, cmap="gray", aspect="auto", extent=extent)
     fig.colorbar(im, ax=ax_b, label="intensity [dB]", pad=0.01)
     near = np.abs(pts[:, 1] - j * vox[1]) <= 1.5 * vox[1]
-    ax_b.scatter(pts[near, 0], pts[near, 2], s=3, color="C1", label="segmented tool surface")
+    ax_b.scatter(pts[near, 0], pts[near, 2], s=3, color="C1", label="tool points")
     ax_b.plot(tip[0], tip[2], "x", color="C3", ms=10, mew=2, label="detected tip")
     if true_tip_um is not None:
         tt = np.asarray(true_tip_um, dtype=float)
@@ -272,11 +272,13 @@ def dynamic_joints(
     *,
     names: Sequence[str] = ("q1", "q2", "q3", "q4"),
     units: Sequence[str] = ("deg", "deg", "mm", "deg"),
+    iterations: Sequence[int] | None = None,
     path: str | Path | None = None,
 ) -> Figure:
     """Per joint, the command, output and tracking error over the dynamic-ILC iterations
     (paper Fig. 9). ``reference`` is (n_joints, n); ``commands[k]`` and ``outputs[k]`` are the
-    (n_joints, n) command and encoder output of iteration k, already in the display ``units``.
+    (n_joints, n) command and encoder output of the k-th iteration shown, already in the
+    display ``units``; ``iterations`` numbers them in the legend (default 0, 1, 2, ...).
     """
     t = np.asarray(t_s, dtype=float)
     r = np.asarray(reference, dtype=float)
@@ -286,19 +288,22 @@ def dynamic_joints(
         raise ValueError("dynamic_joints: expected reference, commands[k] and outputs[k] of one shape (n_joints, n)")
     nj = r.shape[0]
     last = len(outs) - 1
+    numbers = list(range(len(outs))) if iterations is None else [int(i) for i in iterations]
+    if len(numbers) != len(outs):
+        raise ValueError(f"iterations: expected one number per output ({len(outs)}), got {len(numbers)}")
     fig, axes = plt.subplots(nj, 2, figsize=(13, 2.3 * nj + 0.6), sharex=True, squeeze=False)
     cmap = plt.get_cmap("viridis")
     for j in range(nj):
         ax_l, ax_r = axes[j]
         ax_l.plot(t, r[j], color="k", lw=1.4, label="reference q*")
-        ax_l.plot(t, outs[0][j], color="C3", lw=1, label="output, iteration 0")
-        ax_l.plot(t, outs[last][j], color="C2", lw=1, ls="--", label=f"output, iteration {last}")
-        ax_l.plot(t, cmds[last][j], color="C0", lw=0.8, alpha=0.8, label=f"command, iteration {last}")
+        ax_l.plot(t, outs[0][j], color="C3", lw=1, label=f"output, iteration {numbers[0]}")
+        ax_l.plot(t, outs[last][j], color="C2", lw=1, ls="--", label=f"output, iteration {numbers[last]}")
+        ax_l.plot(t, cmds[last][j], color="C0", lw=0.8, alpha=0.8, label=f"command, iteration {numbers[last]}")
         ax_l.set_ylabel(f"{names[j]} [{units[j]}]")
         ax_l.grid(True, alpha=0.3)
         for k, o in enumerate(outs):
             colour = cmap(k / max(last, 1))
-            ax_r.plot(t, o[j] - r[j], color=colour, lw=0.9, label=f"iteration {k}" if j == nj - 1 else None)
+            ax_r.plot(t, o[j] - r[j], color=colour, lw=0.9, label=f"iteration {numbers[k]}" if j == nj - 1 else None)
         err0 = float(np.max(np.abs(outs[0][j] - r[j])))
         errk = float(np.max(np.abs(outs[last][j] - r[j])))
         ax_r.set_title(f"{names[j]} error: max {err0:.3g} → {errk:.3g} {units[j]}", fontsize=9)

@@ -103,11 +103,12 @@ class TrajectoryScenario:
     fs_hz: float = param(1000.0, doc="servo sample rate", unit="Hz", min=0.0, min_exclusive=True)
     roll_amplitude_deg: float = param(100.0, doc="roll amplitude (the paper: ±100°)", unit="deg", min=0.0)
     roll_center_deg: float = param(100.0, doc="roll centre (with amplitude 100: 0..200°, the grid)", unit="deg")
-    roll_frequency_hz: float = param(0.5, doc="roll frequency", unit="Hz", min=0.0, min_exclusive=True)
+    roll_frequency_hz: float = param(1.0, doc="roll frequency (1 Hz: ~630°/s peak, the paper's ~50° starting q4 error)", unit="Hz", min=0.0, min_exclusive=True)
     depth_start_mm: float = param(0.0, doc="insertion at the start", unit="mm", min=0.0)
     depth_end_mm: float = param(2.0, doc="insertion at the end (the paper: 2 mm)", unit="mm", min=0.0)
-    insertion: Literal["linear", "min_jerk"] = param("linear", doc="insertion profile")
+    insertion: Literal["linear", "min_jerk"] = param("min_jerk", doc="insertion profile: constant speed, or minimum jerk (at rest at both ends)")
     interpolation: Literal["bilinear", "hermite"] = param("hermite", doc="table interpolation: the paper's bilinear or C¹ Hermite")
+    fade_s: float = param(1.0, doc="minimum-jerk fade-in and fade-out of the roll's swing", unit="s", min=0.0)
     rest_s: float = param(0.5, doc="rest at the start pose before the motion (the servo's delay and settling)", unit="s", min=0.0)
 
 

@@ -142,8 +142,10 @@ def iriss_servos() -> tuple[ServoParams, ServoParams, ServoParams, ServoParams]:
     """Default servos of the simulated IRISS (q1 yaw, q2 pitch, q3 insertion, q4 roll).
 
     Chosen so the paper's fast trajectory starts with q4 ~50 deg and q1, q2 ~2 deg off (module
-    docstring). Limits: +/-30 deg yaw and pitch at 60 deg/s; insertion 0-40 mm at 20 mm/s; roll
-    +/-170 deg at 900 deg/s (the default roll peaks at 628 deg/s). Encoders: 0.001 deg on the arm,
+    docstring). Limits, around the IRISS home pose (yaw 0, pitch 60 deg, insertion 0): yaw +/-30 deg and
+    pitch 15-105 deg at 60 deg/s; insertion -10..30 mm at 20 mm/s; roll
+    +/-360 deg (a roll stage whose cable allows one turn either way; the paper rolls over
+    0-200 deg) at 900 deg/s (the default roll peaks at 628 deg/s). Encoders: 0.001 deg on the arm,
     0.1 um on the insertion stage, 0.005 deg on the roll; noise at about 0.7 of a count.
     """
     d = math.radians
@@ -151,13 +153,13 @@ def iriss_servos() -> tuple[ServoParams, ServoParams, ServoParams, ServoParams]:
     return (
         ServoParams("q1", "rad", **arm, rate_limit=d(60.0), position_min=d(-30.0),
                     position_max=d(30.0), encoder_resolution=d(0.001), noise_std=d(0.0007)),
-        ServoParams("q2", "rad", **arm, rate_limit=d(60.0), position_min=d(-30.0),
-                    position_max=d(30.0), encoder_resolution=d(0.001), noise_std=d(0.0007)),
+        ServoParams("q2", "rad", **arm, rate_limit=d(60.0), position_min=d(15.0),
+                    position_max=d(105.0), encoder_resolution=d(0.001), noise_std=d(0.0007)),
         ServoParams("q3", "mm", delay_s=0.040, natural_freq_hz=4.0, damping=0.8,
-                    rate_limit=20.0, position_min=0.0, position_max=40.0,
+                    rate_limit=20.0, position_min=-10.0, position_max=30.0,
                     encoder_resolution=1e-4, noise_std=7e-5),
         ServoParams("q4", "rad", delay_s=0.040, natural_freq_hz=6.0, damping=0.8,
-                    rate_limit=d(900.0), position_min=d(-170.0), position_max=d(170.0),
+                    rate_limit=d(900.0), position_min=d(-360.0), position_max=d(360.0),
                     encoder_resolution=d(0.005), noise_std=d(0.0035)),
     )
 

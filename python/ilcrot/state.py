@@ -25,6 +25,15 @@ from typing import Any
 
 import numpy as np
 
+
+def _current_umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_UMASK = _current_umask()
+
 __all__ = ["StateStore", "StateError", "Checkpoint"]
 
 _MANIFEST = "manifest.json"
@@ -62,6 +71,7 @@ def _atomic_write(path: Path, data: bytes) -> None:
             fh.write(data)
             fh.flush()
             os.fsync(fh.fileno())
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a report is as readable as any file
         os.replace(tmp, path)
         _fsync_dir(path.parent)
     except BaseException:

@@ -115,6 +115,7 @@ def joint_trajectory(
     depth_end_mm: float | None = None,
     insertion: Literal["linear", "min_jerk"] = "linear",
     method: Interpolation = "hermite",
+    fade_s: float = 0.0,
 ) -> NDArray[np.float64]:
     """The corrected joint trajectory q*(t) of a sinusoidal roll with a simultaneous insertion.
 
@@ -137,6 +138,11 @@ def joint_trajectory(
         Depth profile: constant speed (the paper) or minimum-jerk (zero speed at both ends).
     method : {"bilinear", "hermite"}
         Interpolation (default C¹ Hermite, so the joint velocities are continuous).
+    fade_s : float
+        Minimum-jerk fade-in and fade-out of the roll's swing, s (0: none). The roll then
+        starts and ends at rest at its lowest angle with no step in acceleration, which a
+        lagging servo (and the dynamic ILC learning it) cannot follow; ``2 * fade_s`` must not
+        exceed ``duration_s``.
 
     Returns
     -------
@@ -171,9 +177,18 @@ def joint_trajectory(
     for name, v in (("depth_start_mm", d0), ("depth_end_mm", d1)):
         if not (table.depth_mm[0] - 1e-9 <= v <= table.depth_mm[-1] + 1e-9):
             raise ValueError(f"{name}: {v} is outside the table's depth range {table.depth_mm[0]}..{table.depth_mm[-1]} mm")
+    fade = _real("fade_s", fade_s)
+    if fade < 0 or 2 * fade > duration:
+        raise ValueError(f"fade_s: expected 0 <= fade_s <= duration_s / 2 = {duration / 2:g}, got {fade_s}")
     n = int(round(duration * fs)) + 1
     t = np.arange(n) / fs
-    roll = np.clip(centre - amp * np.cos(2.0 * math.pi * freq * t), lo, hi)
+    start = centre - amp
+    swing = start + amp * (1.0 - np.cos(2.0 * math.pi * freq * t)) - start
+    if fade > 0:
+        rise = np.clip(t / fade, 0.0, 1.0)
+        fall = np.clip((duration - t) / fade, 0.0, 1.0)
+        swing *= (rise**3 * (10 - 15 * rise + 6 * rise**2)) * (fall**3 * (10 - 15 * fall + 6 * fall**2))
+    roll = np.clip(start + swing, lo, hi)
     s = t / duration
     if insertion == "min_jerk":
         s = s**3 * (10.0 - 15.0 * s + 6.0 * s**2)
