@@ -13,7 +13,7 @@
 
 use crate::error::{OctError, Result};
 use crate::needle::{Hit, Needle};
-use crate::speckle::{fast_db, mix, normal_pair, speckle_db_fast, AscanRng, Stream};
+use crate::speckle::{fast_db, mix, normal_pair, speckle_db_with, speckle_table, AscanRng, Stream};
 use crate::tissue::Tissue;
 use rayon::prelude::*;
 
@@ -209,6 +209,7 @@ fn render_ascan(
     let step = (-2.0 * tissue.attenuation_per_um * dz).exp();
     let mut trans = tissue.transmission(k_tissue as f64 * dz - surface);
     let mut rng = AscanRng::new(seed, a);
+    let table = speckle_table();
     for (k, v) in col.iter_mut().enumerate() {
         let bits = rng.next_u64();
         let mean_db = if k >= k_tissue && k < k_shadow {
@@ -218,7 +219,7 @@ fn render_ascan(
         } else {
             noise_db
         };
-        *v = mean_db + speckle_db_fast(bits);
+        *v = mean_db + speckle_db_with(table, bits);
     }
     let Some(h) = hit else { return };
     // The echo: a specular phasor (with the metal's diffuse part, one draw per A-scan) summed

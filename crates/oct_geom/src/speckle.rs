@@ -46,7 +46,7 @@ const TABLE_BITS: u32 = 12;
 const TABLE_LEN: usize = 1 << TABLE_BITS;
 
 /// `10 log10(-ln u)` at u = i / 4096: the inverse CDF of speckle in dB, for interpolation.
-fn speckle_table() -> &'static [f32] {
+pub fn speckle_table() -> &'static [f32] {
     static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
         (0..=TABLE_LEN)
@@ -63,13 +63,19 @@ fn speckle_table() -> &'static [f32] {
 /// below 0.01 dB; about four times faster, which the forward model needs at one draw a voxel.
 #[inline]
 pub fn speckle_db_fast(bits: u64) -> f32 {
+    speckle_db_with(speckle_table(), bits)
+}
+
+/// [`speckle_db_fast`] with the table fetched once by the caller ([`speckle_table`]), for
+/// inner loops.
+#[inline]
+pub fn speckle_db_with(t: &[f32], bits: u64) -> f32 {
     let idx = (bits >> (64 - TABLE_BITS)) as usize;
     if idx == 0 || idx == TABLE_LEN - 1 {
         let u = open_unit(bits);
         return (10.0 * (-u.ln()).log10()) as f32;
     }
     let frac = ((bits >> (64 - TABLE_BITS - 24)) & 0xFF_FFFF) as f32 * (1.0 / 16_777_216.0);
-    let t = speckle_table();
     match (t.get(idx), t.get(idx + 1)) {
         (Some(&a), Some(&b)) => a + frac * (b - a),
         _ => 0.0,
