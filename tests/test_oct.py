@@ -226,3 +226,29 @@ def test_bad_points_raise_value_errors() -> None:
         oct_.simulate_volume([0, 0, 0], [0, 0, 0])
     with pytest.raises(ValueError, match="bevel_deg"):
         oct_.simulate_volume([0, 0, 0], [1, 0, 0], bevel_deg=0.0, shape=(4, 4, 4))
+
+
+def test_simulation_does_not_depend_on_the_number_of_threads() -> None:
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import hashlib, ilcrot.oct as o; "
+        "v = o.simulate_volume([200.0, 200.0, 300.0], [0.9, 0.1, 0.42], shape=(40, 40, 128), seed=8).volume; "
+        "print(hashlib.sha256(v.tobytes()).hexdigest())"
+    )
+    one = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True,
+        env={**os.environ, "RAYON_NUM_THREADS": "1"},
+    )  # fmt: skip
+    here = oct_.simulate_volume([200.0, 200.0, 300.0], [0.9, 0.1, 0.42], shape=(40, 40, 128), seed=8).volume
+    assert one.stdout.strip() == hashlib.sha256(here.tobytes()).hexdigest()
+
+
+def test_result_classes_are_frozen() -> None:
+    cyl = oct_.fit_cylinder(_arc(200, 50.0, 150.0, 0.01, 0.0, 1))
+    with pytest.raises(AttributeError):
+        cyl.radius = 1.0  # type: ignore[misc]
+    assert repr(cyl).startswith("Cylinder(")
