@@ -17,7 +17,7 @@ use crate::volume::VolumeView;
 pub const SPREADS_ABOVE_NOISE: f32 = 2.0;
 
 /// About this many A-scans are sampled for the histogram (all their depths are used).
-const SAMPLED_ASCANS: usize = 4096;
+const SAMPLED_ASCANS: usize = 2048;
 
 /// Histogram bins across the sampled range.
 const BINS: usize = 1024;
@@ -84,9 +84,10 @@ pub fn stats_of(sample: &[f32]) -> NoiseStats {
         };
     }
     let width = (hi - lo) / BINS as f32;
+    let per_bin = 1.0 / width;
     let mut hist = vec![0u32; BINS];
     for &v in sample {
-        let b = (((v - lo) / width) as usize).min(BINS - 1);
+        let b = (((v - lo) * per_bin) as usize).min(BINS - 1);
         hist[b] += 1;
     }
     // Mode of the histogram smoothed over 5 bins (speckle makes single bins noisy).
