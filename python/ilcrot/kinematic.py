@@ -274,7 +274,10 @@ class KinematicRun:
     true_rms_um, true_max_um : list of float or None
         The same for the true tip against the true reference (simulation only).
     contraction : (K, n_depth, n_roll) ndarray
-        Estimated ‖I − J*·L‖₂ per update and grid point (J* from the measurements).
+        Estimated ‖I − J*·L‖₂ per update and grid point, J* = J_nom + the correction learned
+        from the measured tip motions (NaN in the reference column). With ``learn_jacobian``
+        the gain inverts that same estimate, so this is ~0 by construction; the guard there is
+        the measured error growth (see ``violations``).
     condition : (K, n_depth, n_roll) ndarray
         Condition number of the Jacobian each update used.
     damping : (K, n_depth, n_roll) ndarray
