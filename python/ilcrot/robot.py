@@ -138,7 +138,8 @@ class IrissErrors:
         Mostly a bent needle (e = 200 um, tangent tilt 2e/L) and a 0.55 deg tool tilt in the
         roll collet, plus RCM misses, homing offsets and a 0.3 % lead-screw scale error.
         """
-        return cls(**_core.iriss_default_errors())
+        values: dict[str, Any] = dict(_core.iriss_default_errors())
+        return cls(**values)
 
     @classmethod
     def random(cls, seed: int, scale: float = 1.0) -> IrissErrors:
@@ -209,12 +210,20 @@ class Robot:
     needle axis pointing shaft -> tip.
     """
 
-    __slots__ = ("_chain",)
+    __slots__ = ("_chain", "_spec")
 
-    def __init__(self, chain: _core.KinematicChain) -> None:
+    def __init__(self, chain: _core.KinematicChain, _spec: tuple[Any, ...] | None = None) -> None:
         if not isinstance(chain, _core.KinematicChain):
             raise TypeError("chain: expected an ilcrot._core.KinematicChain; use Robot.from_dh or Robot.iriss")
         self._chain = chain
+        # How to rebuild this robot (classmethod name and arguments): makes it picklable, so
+        # it can travel to worker processes (multiprocessing, Dask).
+        self._spec = _spec
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        if self._spec is None:
+            raise TypeError("this Robot was built from a raw chain and cannot be pickled")
+        return (_rebuild, self._spec)
 
     @classmethod
     def from_dh(
@@ -281,7 +290,8 @@ class Robot:
             _transform("base", base),
             _transform("tool", tool),
         )
-        return cls(chain)
+        clean = [{"type": t, "theta": th, "d": d, "a": a, "alpha": al} for t, th, d, a, al in zip(*cols.values())]
+        return cls(chain, ("from_dh", clean, convention, _transform("tool", tool), _transform("base", base)))
 
     @classmethod
     def iriss(cls, errors: IrissErrors | None = None, tip_distance_mm: float = IRISS_TIP_DISTANCE_MM) -> Robot:
@@ -296,7 +306,7 @@ class Robot:
             raise TypeError(f"errors: expected ilcrot.IrissErrors or None, got {type(errors).__name__}")
         dist = _real("tip_distance_mm", tip_distance_mm)
         payload = None if errors is None else {k: list(v) if isinstance(v, tuple) else v for k, v in errors.as_dict().items()}
-        return cls(_core.KinematicChain.iriss(dist, payload))
+        return cls(_core.KinematicChain.iriss(dist, payload), ("iriss", errors, dist))
 
     @property
     def n_joints(self) -> int:
@@ -407,7 +417,9 @@ class Robot:
             raise ValueError(f"joint: joint {joint} is prismatic; a roll needs a revolute joint")
         return joint
 
-    def roll_excursion(self, q: ArrayLike, range_rad: float = math.pi, joint: int | None = None) -> Any:
+    def roll_excursion(
+        self, q: ArrayLike, range_rad: float = math.pi, joint: int | None = None
+    ) -> float | NDArray[np.float64]:
         """Peak tip displacement (mm) when ``joint`` (default: the last, the IRISS roll q4)
         turns by ``r`` in ``[0, range_rad]`` from ``q``: ``max_r |tip(q + r e_j) - tip(q)|``.
 
@@ -438,3 +450,12 @@ class Robot:
         qs = np.repeat(q2, rolls.shape[0], axis=0)
         qs[:, j] += rolls
         return self.tip(qs)
+
+
+def _rebuild(kind: str, *args: Any) -> Robot:
+    """Unpickles a :class:`Robot` from the constructor call recorded in ``Robot._spec``."""
+    if kind == "from_dh":
+        return Robot.from_dh(*args)
+    if kind == "iriss":
+        return Robot.iriss(*args)
+    raise ValueError(f"cannot rebuild a Robot from {kind!r}")
