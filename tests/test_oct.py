@@ -76,8 +76,9 @@ def test_memory_order_and_dtype_do_not_change_the_tip() -> None:
         np.testing.assert_allclose(oct_.extract_tip(vol, scan.voxel_um).tip_um, ref, atol=0.05)
 
 
-def test_a_solid_bright_cylinder_in_noise_is_found() -> None:
-    """A volume not from the forward model: a solid rod of 1 in Gaussian noise of 0.05."""
+@pytest.mark.parametrize("noise", ["gaussian", "uniform"])
+def test_a_solid_bright_cylinder_in_noise_is_found(noise: str) -> None:
+    """A volume not from the forward model: a solid rod of 1 in Gaussian or uniform noise."""
     nx, ny, nz = 80, 60, 120
     vox = np.array([5.0, 5.0, 5.0])
     grid = np.stack(np.meshgrid(*(np.arange(n) * v for n, v in zip((nx, ny, nz), vox)), indexing="ij"), -1)
@@ -85,7 +86,9 @@ def test_a_solid_bright_cylinder_in_noise_is_found() -> None:
     d = grid - tip
     along = d @ axis
     radial = np.linalg.norm(d - along[..., None] * axis, axis=-1)
-    vol = np.where((radial <= r) & (along <= 0), 1.0, 0.0) + 0.05 * np.random.default_rng(0).standard_normal(grid.shape[:3])
+    rng = np.random.default_rng(0)
+    bg = 0.05 * rng.standard_normal(grid.shape[:3]) if noise == "gaussian" else 0.4 * rng.random(grid.shape[:3])
+    vol = np.where((radial <= r) & (along <= 0), 1.0, 0.0) + bg
     res = oct_.extract_tip(vol, vox)
     assert np.linalg.norm(res.tip_um - tip) < 8.0
     assert _angle_deg(res.axis, axis) < 1.0
@@ -223,3 +226,29 @@ def test_bad_points_raise_value_errors() -> None:
         oct_.simulate_volume([0, 0, 0], [0, 0, 0])
     with pytest.raises(ValueError, match="bevel_deg"):
         oct_.simulate_volume([0, 0, 0], [1, 0, 0], bevel_deg=0.0, shape=(4, 4, 4))
+
+
+def test_simulation_does_not_depend_on_the_number_of_threads() -> None:
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "import hashlib, ilcrot.oct as o; "
+        "v = o.simulate_volume([200.0, 200.0, 300.0], [0.9, 0.1, 0.42], shape=(40, 40, 128), seed=8).volume; "
+        "print(hashlib.sha256(v.tobytes()).hexdigest())"
+    )
+    one = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True,
+        env={**os.environ, "RAYON_NUM_THREADS": "1"},
+    )  # fmt: skip
+    here = oct_.simulate_volume([200.0, 200.0, 300.0], [0.9, 0.1, 0.42], shape=(40, 40, 128), seed=8).volume
+    assert one.stdout.strip() == hashlib.sha256(here.tobytes()).hexdigest()
+
+
+def test_result_classes_are_frozen() -> None:
+    cyl = oct_.fit_cylinder(_arc(200, 50.0, 150.0, 0.01, 0.0, 1))
+    with pytest.raises(AttributeError):
+        cyl.radius = 1.0  # type: ignore[misc]
+    assert repr(cyl).startswith("Cylinder(")
