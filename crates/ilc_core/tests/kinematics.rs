@@ -240,6 +240,7 @@ fn bad_inputs_are_errors_naming_the_argument() {
     let chain = Chain::from_dh(&links, DhConvention::Standard, id, id).unwrap();
     let name = |e: IlcError| match e {
         IlcError::Shape { name, .. } | IlcError::Value { name, .. } => name,
+        other => panic!("expected a Shape or Value error, got {other:?}"),
     };
     assert_eq!(name(chain.tip(&[0.0]).unwrap_err()), "q");
     assert_eq!(name(chain.tip(&[0.0, f64::NAN]).unwrap_err()), "q");
