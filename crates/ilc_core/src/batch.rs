@@ -62,7 +62,7 @@ impl Chain {
             // nalgebra is column-major; numpy wants row-major.
             o.copy_from_slice(t.transpose().as_slice());
         });
-        Ok(())
+        check_finite_out(out, 16)
     }
 
     /// Tips of a batch (mm): `out` (len `3m`) receives `x, y, z` per pose.
@@ -73,7 +73,7 @@ impl Chain {
             let p = chain.pose_unchecked(qk, None, |_, _| {}).translation.vector;
             o.copy_from_slice(p.as_slice());
         });
-        Ok(())
+        check_finite_out(out, 3)
     }
 
     /// Jacobians of a batch: `out` (len `3nm`) receives each 3 × n Jacobian row-major.
@@ -144,10 +144,11 @@ impl Chain {
                         one(qk, Some(t), j);
                     }
                 }
+                check_finite_out(tips, 3)?;
             }
             None => self.for_each_pose(q, jac, 3 * n, |_, qk, j| one(qk, None, j)),
         }
-        Ok(())
+        check_finite_out(jac, 3 * n)
     }
 
     /// Runs `f(chain, q_k, out_k)` for every pose, in parallel for large batches.
@@ -170,6 +171,23 @@ impl Chain {
                 f(self, qk, ok);
             }
         }
+    }
+}
+
+/// Fails if any result overflowed: finite joint values can still give an infinite tip (e.g.
+/// two prismatic joints at 1e308 mm), and a non-finite pose must never reach a controller.
+pub(crate) fn check_finite_out(out: &[f64], per_pose: usize) -> Result<()> {
+    match out.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(k) => Err(IlcError::Value {
+            name: "q",
+            reason: format!(
+                "pose {}: the result is {} (overflow); the joint values or link dimensions are \
+                 too large for double precision, use mm and rad of a real robot",
+                k / per_pose.max(1),
+                out[k]
+            ),
+        }),
     }
 }
 

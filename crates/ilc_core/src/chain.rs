@@ -186,7 +186,9 @@ impl Chain {
     /// The tool pose `T(q)` in the base frame (mm, rad).
     pub fn pose(&self, q: &[f64]) -> Result<IsometryMatrix3<f64>> {
         self.check_q(q)?;
-        Ok(self.pose_unchecked(q, None, |_, _| {}))
+        let pose = self.pose_unchecked(q, None, |_, _| {});
+        crate::batch::check_finite_out(pose.to_homogeneous().as_slice(), 16)?;
+        Ok(pose)
     }
 
     /// The tip (tool frame origin) in the base frame, mm: `pose(q).translation`.

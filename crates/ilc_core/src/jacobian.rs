@@ -92,6 +92,8 @@ impl Chain {
         method.check(self.n_joints())?;
         let mut jac = Matrix3xX::zeros(self.n_joints());
         let tip = self.tip_jacobian_unchecked(q, method, jac.as_mut_slice());
+        crate::batch::check_finite_out(tip.as_slice(), 3)?;
+        crate::batch::check_finite_out(jac.as_slice(), 3 * self.n_joints())?;
         Ok((tip, jac))
     }
 

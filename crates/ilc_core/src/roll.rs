@@ -33,7 +33,9 @@ impl Chain {
     pub fn roll_radius(&self, q: &[f64], joint: usize) -> Result<f64> {
         self.check_q(q)?;
         self.check_roll_joint(joint)?;
-        Ok(self.roll_radius_unchecked(q, joint))
+        let rho = self.roll_radius_unchecked(q, joint);
+        crate::batch::check_finite_out(&[rho], 1)?;
+        Ok(rho)
     }
 
     /// Peak tip displacement (mm) over a roll of joint `joint` by `r ∈ [0, range_rad]` from
@@ -47,7 +49,9 @@ impl Chain {
         }
         let rho = self.roll_radius(q, joint)?;
         let swept = (self.links[joint].scale.abs() * range_rad).min(std::f64::consts::PI);
-        Ok(2.0 * rho * (0.5 * swept).sin())
+        let peak = 2.0 * rho * (0.5 * swept).sin();
+        crate::batch::check_finite_out(&[peak], 1)?;
+        Ok(peak)
     }
 
     /// Checks that `joint` names a revolute joint of this chain.

@@ -287,3 +287,34 @@ fn bad_inputs_are_errors_naming_the_argument() {
         "range_rad"
     );
 }
+
+/// Finite joint values and link lengths can still overflow f64 (two prismatic joints at
+/// 1e308 mm): every query reports it as an error naming `q` instead of returning inf/NaN.
+#[test]
+fn overflowing_results_are_errors_not_infinities() {
+    let links = [
+        DhLink::prismatic(0.0, 1e308, 0.0, 0.0),
+        DhLink::prismatic(0.0, 1e308, 0.0, 0.0),
+        DhLink::revolute(0.0, 0.0, 1.0, 0.0),
+    ];
+    let id = IsometryMatrix3::identity();
+    let chain = Chain::from_dh(&links, DhConvention::Standard, id, id).unwrap();
+    let q = [0.0; 3];
+    let is_q = |e: IlcError| matches!(e, IlcError::Value { name: "q", .. });
+    assert!(is_q(chain.pose(&q).unwrap_err()));
+    assert!(is_q(chain.tip(&q).unwrap_err()));
+    for method in [
+        JacobianMethod::Analytic,
+        JacobianMethod::Central(Step::Auto),
+    ] {
+        assert!(is_q(chain.tip_jacobian(&q, &method).unwrap_err()));
+        let mut jac = vec![0.0; 9];
+        assert!(is_q(
+            chain.jacobians_into(&q, &method, &mut jac).unwrap_err()
+        ));
+    }
+    let (mut poses, mut tips) = (vec![0.0; 16], vec![0.0; 3]);
+    assert!(is_q(chain.poses_into(&q, &mut poses).unwrap_err()));
+    assert!(is_q(chain.tips_into(&q, &mut tips).unwrap_err()));
+    assert!(is_q(chain.roll_excursion(&q, 2, 1.0).unwrap_err()));
+}
