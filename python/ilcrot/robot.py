@@ -60,7 +60,10 @@ _RANDOM_SIGMA: dict[str, tuple[float, ...]] = {
 
 
 def _float_tuple(name: str, value: Any, length: int) -> tuple[float, ...]:
-    arr = np.asarray(value)
+    try:
+        arr = np.asarray(value)
+    except ValueError as exc:  # ragged nesting such as [0.0, [0.0]]
+        raise ValueError(f"{name}: expected {length} real numbers, got {value!r}") from exc
     if arr.dtype.kind not in "iuf":
         raise TypeError(f"{name}: expected real numbers, got {arr.dtype} ({value!r})")
     if arr.shape != (length,):
@@ -164,6 +167,8 @@ class IrissErrors:
             raise TypeError(f"seed: expected an int, got {seed!r}")
         if isinstance(scale, bool) or not isinstance(scale, (int, float, np.floating, np.integer)):
             raise TypeError(f"scale: expected a real number, got {scale!r}")
+        if seed < 0:
+            raise ValueError(f"seed: expected a non-negative int, got {seed!r}")
         if not (math.isfinite(scale) and scale >= 0):
             raise ValueError(f"scale: expected a finite non-negative factor, got {scale!r}")
         rng = np.random.default_rng(seed)
@@ -172,11 +177,22 @@ class IrissErrors:
             sigma = np.asarray(_RANDOM_SIGMA[f.name])
             draw = scale * sigma * rng.standard_normal(sigma.shape)
             values[f.name] = 1.0 + float(draw[0]) if f.name == "q3_scale" else tuple(draw)
-        return cls(**values)
+        try:
+            return cls(**values)
+        except ValueError as exc:  # a huge scale overflows a draw, or zeroes q3_scale
+            raise ValueError(f"scale: {scale!r} gives unusable errors ({exc})") from exc
 
     def as_dict(self) -> dict[str, Any]:
         """The fields as a plain dict (tuples and floats), e.g. for JSON."""
         return asdict(self)
+
+
+def _asarray(name: str, value: Any) -> NDArray[Any]:
+    """``np.asarray(value)``, with numpy's own error for ragged nesting renamed to ``name``."""
+    try:
+        return np.asarray(value)
+    except ValueError as exc:
+        raise ValueError(f"{name}: expected a rectangular array of real numbers ({exc})") from exc
 
 
 def _real(name: str, value: Any) -> float:
@@ -192,7 +208,7 @@ def _transform(name: str, value: Any) -> NDArray[np.float64]:
         return np.eye(4)
     if not isinstance(value, np.ndarray) and hasattr(value, "A"):  # spatialmath SE3
         value = value.A
-    arr = np.asarray(value)
+    arr = _asarray(name, value)
     if arr.dtype.kind not in "iuf":
         raise TypeError(f"{name}: expected a 4 x 4 real array, got {arr.dtype}")
     if arr.shape != (4, 4):
@@ -261,7 +277,7 @@ class Robot:
             raise TypeError(f"links: expected a sequence of dicts, got {type(links).__name__}")
         if len(links) == 0:
             raise ValueError("links: expected at least one link, got none")
-        if convention not in ("standard", "modified"):
+        if not isinstance(convention, str) or convention not in ("standard", "modified"):
             raise ValueError(f"convention: expected 'standard' or 'modified', got {convention!r}")
         cols: dict[str, list[Any]] = {k: [] for k in _DH_KEYS}
         for i, link in enumerate(links):
@@ -324,7 +340,7 @@ class Robot:
     def _q(self, q: ArrayLike) -> tuple[NDArray[np.float64], bool]:
         if isinstance(q, (str, bytes)):
             raise TypeError(f"q: expected an array of joint values, got {type(q).__name__}")
-        arr = np.asarray(q)
+        arr = _asarray("q", q)
         if arr.dtype.kind not in "iuf":
             raise TypeError(f"q: expected real joint values, got dtype {arr.dtype}")
         n = self.n_joints
@@ -347,13 +363,13 @@ class Robot:
         return out[0] if single else out
 
     def _method(self, method: str, step: ArrayLike | None) -> tuple[bool, list[float] | None]:
-        if method not in ("analytic", "central"):
+        if not isinstance(method, str) or method not in ("analytic", "central"):
             raise ValueError(f"method: expected 'analytic' or 'central', got {method!r}")
         if step is None:
             return method == "central", None
         if method != "central":
             raise ValueError("step: only used with method='central'")
-        arr = np.asarray(step)
+        arr = _asarray("step", step)
         if arr.dtype.kind not in "iuf":
             raise TypeError(f"step: expected a positive number or {self.n_joints} of them, got {arr.dtype}")
         if arr.ndim == 0:
@@ -442,11 +458,13 @@ class Robot:
         q2, single = self._q(q)
         if not single:
             raise ValueError(f"q: expected shape ({self.n_joints},) for one pose, got {np.shape(q)}")
-        rolls = np.asarray(roll_rad)
+        rolls = _asarray("roll_rad", roll_rad)
         if rolls.dtype.kind not in "iuf":
             raise TypeError(f"roll_rad: expected real angles, got dtype {rolls.dtype}")
         if rolls.ndim != 1:
             raise ValueError(f"roll_rad: expected shape (k,), got {rolls.shape}")
+        if not np.isfinite(rolls).all():
+            raise ValueError(f"roll_rad: expected finite angles, got {rolls!r}")
         qs = np.repeat(q2, rolls.shape[0], axis=0)
         qs[:, j] += rolls
         return self.tip(qs)
