@@ -184,8 +184,14 @@ def from_dict(cls: type[T], data: Mapping[str, Any], *, path: str = "") -> T:
         raise ConfigError(f"{path or '<root>'}: {exc}") from exc
 
 
+def _check_config(obj: Any) -> None:
+    if not dataclasses.is_dataclass(obj) or isinstance(obj, type):
+        raise TypeError(f"obj: expected a configuration dataclass instance, got {type(obj).__name__}")
+
+
 def to_dict(obj: Any) -> dict[str, Any]:
     """Return a configuration dataclass as nested plain dicts, lists and scalars."""
+    _check_config(obj)
     out: dict[str, Any] = {}
     for f in dataclasses.fields(obj):
         value = getattr(obj, f.name)
@@ -230,6 +236,7 @@ def _comment(meta: Mapping[str, Any]) -> str:
 
 def to_toml(obj: Any, *, header: str = "") -> str:
     """Write a configuration dataclass as commented TOML that :func:`load_toml` reads back."""
+    _check_config(obj)
     lines: list[str] = [f"# {line}" if line else "#" for line in header.splitlines()]
 
     def emit(node: Any, table: str) -> None:
@@ -267,7 +274,10 @@ def load_toml(cls: type[T], path: str | Path) -> T:
         of the wrong type or out of range.
     """
     p = Path(path)
-    text = p.read_text(encoding="utf-8")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{p}: not a UTF-8 text file ({exc})") from exc
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -287,9 +297,9 @@ def replace(obj: T, **changes: Any) -> T:
         *parents, leaf = dotted.split(".")
         for part in parents:
             if part not in node or not isinstance(node[part], dict):
-                raise ConfigError(f"{dotted}: unknown key")
+                raise ConfigError(f"{dotted or '<empty key>'}: unknown key")
             node = node[part]
         if leaf not in node:
-            raise ConfigError(f"{dotted}: unknown key")
+            raise ConfigError(f"{dotted or '<empty key>'}: unknown key")
         node[leaf] = value
     return from_dict(type(obj), data)

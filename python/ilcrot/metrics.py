@@ -15,12 +15,31 @@ from numpy.typing import ArrayLike, NDArray
 __all__ = ["trajectory_error", "path_error", "rms", "peak_excursion"]
 
 
-def _path(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    arr = np.asarray(value, dtype=np.float64)
-    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
-        raise ValueError(f"{name}: expected a path of shape (n, 3) with n >= 1, got {arr.shape}")
+#: Largest magnitude accepted: any physical length in mm or um is far below it, and squares
+#: and differences of such values cannot overflow double precision.
+_MAX_ABS = 1e150
+
+
+def _real_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
+    """``value`` as float64, refusing non-real dtypes, ragged nesting, NaN, inf and absurd sizes."""
+    try:
+        raw = np.asarray(value)
+    except ValueError as exc:
+        raise ValueError(f"{name}: expected a rectangular array of real numbers ({exc})") from exc
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name}: expected real numbers, got dtype {raw.dtype}")
+    arr = raw.astype(np.float64)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: expected finite values, got NaN or infinity")
+    if arr.size and np.max(np.abs(arr)) > _MAX_ABS:
+        raise ValueError(f"{name}: expected values of a physical size (|x| <= {_MAX_ABS:g}), got {np.max(np.abs(arr)):g}")
+    return arr
+
+
+def _path(name: str, value: ArrayLike) -> NDArray[np.float64]:
+    arr = _real_array(name, value)
+    if arr.ndim != 2 or arr.shape[1] != 3 or arr.shape[0] == 0:
+        raise ValueError(f"{name}: expected a path of shape (n, 3) with n >= 1, got {arr.shape}")
     return arr
 
 
@@ -42,6 +61,8 @@ def path_error(desired: ArrayLike, actual: ArrayLike, *, chunk: int = 512) -> ND
     """
     d = _path("desired", desired)
     a = _path("actual", actual)
+    if isinstance(chunk, bool) or not isinstance(chunk, (int, np.integer)):
+        raise TypeError(f"chunk: expected a positive integer, got {chunk!r}")
     if chunk < 1:
         raise ValueError(f"chunk: expected a positive integer, got {chunk}")
     if len(d) == 1:
@@ -63,7 +84,7 @@ def path_error(desired: ArrayLike, actual: ArrayLike, *, chunk: int = 512) -> ND
 
 def rms(errors: ArrayLike) -> float:
     """Root mean square of a vector of error magnitudes (or of the norms of (n, 3) errors)."""
-    e = np.asarray(errors, dtype=np.float64)
+    e = _real_array("errors", errors)
     if e.size == 0:
         raise ValueError("errors: expected at least one value, got an empty array")
     if e.ndim == 2 and e.shape[1] == 3:
@@ -74,7 +95,7 @@ def rms(errors: ArrayLike) -> float:
 def peak_excursion(path: ArrayLike, reference: ArrayLike | None = None) -> float:
     """Largest distance of a path from ``reference`` (default: the path's first point)."""
     p = _path("path", path)
-    ref = p[0] if reference is None else np.asarray(reference, dtype=np.float64)
+    ref = p[0] if reference is None else _real_array("reference", reference)
     if ref.shape != (3,):
         raise ValueError(f"reference: expected shape (3,), got {ref.shape}")
     return float(np.max(np.linalg.norm(p - ref, axis=1)))

@@ -49,6 +49,16 @@ class Comparison:
     target: float | None = None
     lower_is_better: bool = True
 
+    def __post_init__(self) -> None:
+        for name in ("ours", "target"):
+            value = getattr(self, name)
+            if value is None and name == "target":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise TypeError(f"{name}: expected a real number, got {value!r}")
+        if self.target is not None and not math.isfinite(self.target):
+            raise ValueError(f"target: expected a finite bar, got {self.target!r}")
+
     @property
     def met(self) -> bool | None:
         """Whether ``ours`` meets ``target`` (None when there is no target)."""
@@ -102,7 +112,14 @@ def _atomic_write(path: Path, data: bytes) -> None:
 def write_json(path: str | Path, data: Mapping[str, Any]) -> Path:
     """Write ``data`` as indented JSON (keys in insertion order, NaN refused) atomically."""
     p = Path(path)
-    text = json.dumps(data, indent=2, allow_nan=False, default=_json_default)
+    if not isinstance(data, Mapping):
+        raise TypeError(f"data: expected a mapping, got {type(data).__name__}")
+    try:
+        text = json.dumps(data, indent=2, allow_nan=False, default=_json_default)
+    except ValueError as exc:  # NaN or infinity: JSON has no such numbers
+        raise ValueError(f"data: {exc}; record a missing value as null") from exc
+    except TypeError as exc:
+        raise TypeError(f"data: {exc}") from exc
     _atomic_write(p, (text + "\n").encode("utf-8"))
     return p
 

@@ -88,6 +88,10 @@ class StateStore:
     """
 
     def __init__(self, directory: str | Path, *, kind: str, config: Mapping[str, Any]) -> None:
+        if not isinstance(directory, (str, os.PathLike)):
+            raise TypeError(f"directory: expected a path, got {type(directory).__name__}")
+        if not isinstance(config, Mapping):
+            raise TypeError(f"config: expected a mapping of JSON-ready values, got {type(config).__name__}")
         self.directory = Path(directory)
         self.kind = kind
         self.config = json.loads(_canonical(config))
@@ -141,13 +145,28 @@ class StateStore:
         ``arrays`` are stored exactly (npz, no pickling); ``meta`` must be JSON-ready.
         Saving an index again replaces it.
         """
-        if not isinstance(iteration, (int, np.integer)) or iteration < 0:
+        if isinstance(iteration, bool) or not isinstance(iteration, (int, np.integer)) or iteration < 0:
             raise ValueError(f"iteration: expected a non-negative integer, got {iteration!r}")
+        if not isinstance(arrays, Mapping):
+            raise TypeError(f"arrays: expected a mapping of name -> array, got {type(arrays).__name__}")
+        if meta is not None and not isinstance(meta, Mapping):
+            raise TypeError(f"meta: expected a mapping of JSON-ready values, got {type(meta).__name__}")
+        bad = [k for k in arrays if not isinstance(k, str) or "\x00" in k]
+        if bad:
+            # npz members are zip names: a NUL would silently truncate the name on load.
+            raise ValueError(f"arrays: expected names that are strings without NUL characters, got {bad[0]!r}")
         buf = io.BytesIO()
-        payload = {f"a_{k}": np.asarray(v) for k, v in arrays.items()}
-        if any(v.dtype == object for v in payload.values()):
+        try:
+            payload = {f"a_{k}": np.asarray(v) for k, v in arrays.items()}
+        except ValueError as exc:
+            raise ValueError(f"arrays: expected rectangular numeric arrays ({exc})") from exc
+        if any(v.dtype.kind not in "biufcmMSU" for v in payload.values()):
             raise ValueError("arrays: expected numeric arrays, got an object array")
-        payload["meta"] = np.frombuffer(json.dumps(dict(meta or {}), allow_nan=False).encode(), dtype=np.uint8)
+        try:
+            meta_json = json.dumps(dict(meta or {}), allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"meta: expected JSON-ready values ({exc})") from exc
+        payload["meta"] = np.frombuffer(meta_json.encode(), dtype=np.uint8)
         np.savez(buf, **payload)
         data = buf.getvalue()
         name = f"iter_{int(iteration):04d}.npz"

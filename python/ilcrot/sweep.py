@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import numbers
 import os
 import sys
 from collections.abc import Callable, Mapping, Sequence
@@ -63,6 +64,14 @@ def run_sweep(
     progress
         Show a progress bar on stderr.
     """
+    if not callable(task):
+        raise TypeError(f"task: expected a function of the seed, got {type(task).__name__}")
+    if isinstance(seeds, (str, bytes)) or not isinstance(seeds, Sequence):
+        raise TypeError(f"seeds: expected a sequence of ints, got {type(seeds).__name__}")
+    if not all(isinstance(s, numbers.Integral) and not isinstance(s, bool) for s in seeds):
+        raise TypeError(f"seeds: expected ints, got {list(seeds)!r}")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)):
+        raise TypeError(f"workers: expected a positive int or None, got {workers!r}")
     seeds = [int(s) for s in seeds]
     if not seeds:
         raise ValueError("seeds: expected at least one seed, got none")
@@ -114,6 +123,8 @@ def _cell(value: Any) -> str:
 
 def table_text(rows: Sequence[Row]) -> str:
     """The rows as CSV text (floats written with ``repr``, so values round-trip exactly)."""
+    if isinstance(rows, (str, bytes)) or not isinstance(rows, Sequence) or not all(isinstance(r, Mapping) for r in rows):
+        raise TypeError("rows: expected a sequence of mappings (column -> value)")
     buf = io.StringIO()
     cols = _columns(rows)
     writer = csv.writer(buf, lineterminator="\n")
