@@ -1,0 +1,243 @@
+"""Bad input at the public entries of ilcrot.metrics, config, report, state and sweep, and at
+the dynamic-ILC filters whose names DESIGN.md fixes (through ``ilcrot._core`` until they are
+re-exported): a clean error naming the argument, or a finite result; never a crash.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from _reliability import check, finite_shape
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from ilcrot import _core, config, metrics, report, state, sweep
+
+N_EXAMPLES = 300
+SETTINGS = settings(
+    derandomize=True,
+    max_examples=N_EXAMPLES,
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
+)
+SPECIAL = [math.nan, math.inf, -math.inf, 1e308, -1e308, 0.0, 5e-324, 1.0]
+floats = st.one_of(st.floats(-10, 10), st.sampled_from(SPECIAL), st.floats())
+DTYPES = ["float64", "float32", "int64", "uint8", "bool", "complex128", "object", "str"]
+
+
+@st.composite
+def signal(draw: st.DrawFn, max_ndim: int = 3, max_len: int = 40, dtypes: list[str] = DTYPES) -> Any:
+    ndim = draw(st.integers(0, max_ndim))
+    shape = tuple(draw(st.lists(st.integers(0, max_len), min_size=ndim, max_size=ndim)))
+    size = int(np.prod(shape, dtype=np.int64))
+    if size > 400:
+        shape, size = (size % 50,), size % 50
+    vals = np.array(draw(st.lists(floats, min_size=size, max_size=size)), dtype=np.float64).reshape(shape)
+    dtype = draw(st.sampled_from(dtypes))
+    with np.errstate(all="ignore"):
+        arr: Any = vals.astype(str) if dtype == "str" else vals.astype(dtype)
+    layout = draw(st.sampled_from(["C", "F", "strided", "list"]))
+    if layout == "F":
+        arr = np.asfortranarray(arr)
+    elif layout == "strided" and arr.ndim >= 1:
+        arr = np.repeat(arr, 2, axis=-1)[..., ::2]
+    elif layout == "list":
+        arr = arr.tolist()
+    return arr
+
+
+def _good(a: Any, shape_ok: Any) -> bool:
+    try:
+        arr = np.asarray(a)
+    except ValueError:
+        return False
+    if arr.dtype.kind not in "iuf" or not shape_ok(arr.shape):
+        return False
+    f = arr.astype(np.float64)
+    return bool(np.isfinite(f).all() and (np.abs(f) < 1e6).all())
+
+
+# --- metrics --------------------------------------------------------------------------
+
+
+@SETTINGS
+@given(d=signal(max_ndim=3, max_len=6), a=signal(max_ndim=3, max_len=6), chunk=st.one_of(st.integers(-2, 600), st.sampled_from([1.5, "8", None, True])))
+def test_metrics_name_their_argument(d: Any, a: Any, chunk: Any) -> None:
+    path = lambda s: len(s) == 2 and s[0] >= 1 and s[1] == 3  # noqa: E731
+    gd, ga = _good(d, path), _good(a, path)
+    same = gd and ga and np.shape(d) == np.shape(a)
+    n = np.shape(a)[0] if ga else 0
+    check("metrics.trajectory_error", metrics.trajectory_error, d, a, names=["desired", "actual"], must_succeed=same, validate=finite_shape((n,)) if same else None)
+    ok_chunk = isinstance(chunk, int) and not isinstance(chunk, bool) and chunk >= 1
+    check("metrics.path_error", metrics.path_error, d, a, chunk=chunk, names=["desired", "actual", "chunk"], must_succeed=gd and ga and ok_chunk, validate=finite_shape((n,)) if gd and ga else None)
+    check("metrics.peak_excursion", metrics.peak_excursion, a, names=["path"], must_succeed=ga, validate=lambda v: _finite_scalar(v))
+    check("metrics.peak_excursion(reference)", metrics.peak_excursion, a, reference=d, names=["path", "reference"], must_succeed=ga and _good(d, lambda s: s == (3,)), validate=lambda v: _finite_scalar(v))
+    check("metrics.rms", metrics.rms, a, names=["errors"], must_succeed=_good(a, lambda s: int(np.prod(s)) > 0), validate=lambda v: _finite_scalar(v))
+
+
+def _finite_scalar(v: Any) -> None:
+    assert isinstance(v, float) and math.isfinite(v), v
+
+
+# --- config ---------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class _Inner:
+    delay_s: float = config.param(0.01, doc="delay", unit="s", min=0.0, max=1.0)
+    mode: str = config.param("a", doc="mode", choices=("a", "b"))
+
+
+@dataclasses.dataclass(frozen=True)
+class _Outer:
+    iterations: int = config.param(4, doc="iterations", min=1, max=100)
+    gains: tuple[float, float] = config.param((1.0, 1.0), doc="gains", min=0.0)
+    inner: _Inner = config.param(_Inner(), doc="inner")
+    note: str | None = config.param(None, doc="note")
+
+
+config_values = st.one_of(floats, st.integers(-(2**70), 2**70), st.text(max_size=4), st.none(), st.booleans(), st.lists(floats, max_size=3), st.dictionaries(st.text(max_size=6), floats, max_size=2))
+config_keys = st.sampled_from(["iterations", "gains", "inner", "note", "bogus", "inner.delay_s", "inner.mode", "inner.x", ""])
+
+
+@SETTINGS
+@given(data=st.dictionaries(config_keys, config_values, max_size=4), changes=st.dictionaries(config_keys, config_values, max_size=2))
+def test_config_names_the_dotted_key(data: dict[str, Any], changes: dict[str, Any]) -> None:
+    keys = [k for k in list(data) + list(changes) if k] + ["<root>", "<empty key>", "cls", "inner"]
+    ok, cfg = check("config.from_dict", config.from_dict, _Outer, data, names=keys)
+    if ok:
+        text = config.to_toml(cfg)
+        again = config.from_dict(_Outer, __import__("tomllib").loads(text))
+        assert again == cfg
+    check("config.replace", config.replace, _Outer(), **changes, names=keys)
+    check("config.to_dict", config.to_dict, data, names=["obj"])
+    check("config.to_toml", config.to_toml, data, names=["obj"])
+
+
+def test_config_files_that_cannot_be_read_are_named(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.toml"
+    for content in (b"\xff\xfe not utf-8", b"iterations = [", b"iterations = 0", b"bogus = 1"):
+        bad.write_bytes(content)
+        check("config.load_toml", config.load_toml, _Outer, bad, names=[str(bad)])
+    check("config.load_toml", config.load_toml, _Outer, tmp_path / "missing.toml", names=["missing.toml"])
+    check("config.load_toml", config.load_toml, _Outer, tmp_path, names=[str(tmp_path)])
+
+
+# --- report ---------------------------------------------------------------------------
+
+json_values = st.recursive(
+    st.one_of(floats, st.integers(), st.text(max_size=3), st.none(), st.booleans(), st.just(np.arange(3.0)), st.just(object()), st.just(Path("p"))),
+    lambda kids: st.one_of(st.lists(kids, max_size=3), st.dictionaries(st.text(max_size=3), kids, max_size=3)),
+    max_leaves=6,
+)
+
+
+@SETTINGS
+@given(data=st.dictionaries(st.text(max_size=4), json_values, max_size=3), ours=st.one_of(floats, st.sampled_from(["12", None])), target=st.one_of(st.none(), floats))
+def test_report_writers_refuse_bad_values_by_name(tmp_path_factory: pytest.TempPathFactory, data: dict[str, Any], ours: Any, target: Any) -> None:
+    out = tmp_path_factory.mktemp("report")
+    check("report.write_json", report.write_json, out / "results.json", data, names=["data"])
+    ok, row = check("report.Comparison", report.Comparison, "rms", "~25 µm", ours, "µm", target, names=["ours", "target"])
+    if ok:
+        check("report.write_report", report.write_report, out, title="t", comparisons=[row], names=["ours", "target"])
+    check("report.write_json", report.write_json, out / "missing" / "r.json", {"a": 1}, names=["missing"])
+    check("report.write_report", report.write_report, out, title="t", comparisons=[], figures=[("f", out / "nope.png")], names=["nope.png"])
+
+
+# --- state ----------------------------------------------------------------------------
+
+
+@SETTINGS
+@given(
+    iteration=st.one_of(st.integers(-3, 10**6), st.sampled_from([1.5, "1", None, True])),
+    arrays=st.dictionaries(st.text(max_size=3), st.one_of(signal(max_ndim=2, max_len=4), st.just(object()), st.just({"a": 1})), max_size=3),
+    meta=st.one_of(st.none(), st.dictionaries(st.text(max_size=3), json_values, max_size=2)),
+)
+def test_state_store_names_iteration_arrays_meta(tmp_path_factory: pytest.TempPathFactory, iteration: Any, arrays: Any, meta: Any) -> None:
+    store = state.StateStore(tmp_path_factory.mktemp("state"), kind="kinematic", config={"seed": 1})
+    ok, _ = check("StateStore.save", store.save, iteration, arrays, meta, names=["iteration", "arrays", "meta"])
+    if ok:
+        cp = store.load(int(iteration))
+        assert set(cp.arrays) == {str(k) for k in arrays}
+    check("StateStore.load", store.load, iteration, names=["iteration", str(store.directory)])
+
+
+def test_state_store_refuses_bad_directories_by_name(tmp_path: Path) -> None:
+    file = tmp_path / "file"
+    file.write_text("x")
+    check("StateStore()", state.StateStore, file, kind="k", config={}, names=[str(file)])
+    check("StateStore()", state.StateStore, 3, kind="k", config={}, names=["directory"])
+    (tmp_path / "d").mkdir()
+    (tmp_path / "d" / "manifest.json").write_text("{not json")
+    check("StateStore()", state.StateStore, tmp_path / "d", kind="k", config={}, names=[str(tmp_path / "d" / "manifest.json")])
+    check("StateStore()", state.StateStore, tmp_path / "e", kind="k", config=[1, 2], names=["config"])
+
+
+# --- sweep ----------------------------------------------------------------------------
+
+
+def _task(seed: int) -> dict[str, Any]:
+    return {"x": float(seed) / 2}
+
+
+@SETTINGS
+@given(
+    seeds=st.one_of(st.lists(st.integers(-2, 50), max_size=4), st.sampled_from([[1.5], ["a"], [None], "12", 3, [True]])),
+    workers=st.one_of(st.none(), st.integers(-1, 1), st.sampled_from([1.0, "1"])),
+)
+def test_sweep_names_seeds_and_workers(seeds: Any, workers: Any) -> None:
+    ok_seeds = isinstance(seeds, list) and seeds and all(isinstance(s, int) and not isinstance(s, bool) and s >= 0 for s in seeds) and len(set(seeds)) == len(seeds)
+    ok, rows = check("sweep.run_sweep", sweep.run_sweep, _task, seeds, workers=1 if workers is None else workers, progress=False, names=["seeds", "workers", "task"], must_succeed=bool(ok_seeds) and (workers is None or type(workers) is int and workers == 1))
+    if ok:
+        assert [r["seed"] for r in rows] == sorted(seeds)
+    check("sweep.run_sweep", sweep.run_sweep, 3, [0], workers=1, progress=False, names=["task"])
+    check("sweep.table_text", sweep.table_text, seeds, names=["rows"])
+
+
+# --- dynamic-ILC filters (names fixed by DESIGN.md; ilcrot._core until re-exported) -----------
+
+# Left out until dyn's bindings check them (RELIABILITY.md, findings F1-F4): complex, str and
+# object arrays (numpy's cast error or a ComplexWarning, naming no argument), float or str
+# orders and tap counts (pyo3's "'float' object cannot be interpreted as an integer"), ints
+# beyond i64 (OverflowError). Every other input is fuzzed.
+REAL_DTYPES = ["float64", "float32", "int64", "uint8", "bool"]
+orders = st.integers(-2, 12)
+
+
+@SETTINGS
+@given(g=signal(max_ndim=3, dtypes=REAL_DTYPES), taps=st.integers(-(2**63), 50), window=st.sampled_from([None, "blackmanharris", "BlackmanHarris", "hann", ""]))  # non-str: F7
+def test_fir_from_step(g: Any, taps: Any, window: Any) -> None:
+    ok_g = _good(g, lambda s: len(s) in (1, 2) and s[-1] >= 1)
+    ok_taps = isinstance(taps, int) and 1 <= taps <= (np.shape(g)[-1] if ok_g else 0)
+    check("_core.fir_from_step", _core.fir_from_step, g, taps, window, names=["g", "taps", "window"], must_succeed=ok_g and ok_taps and window in (None, "blackmanharris"))
+
+
+@SETTINGS
+@given(e=signal(max_ndim=3, dtypes=REAL_DTYPES), h=signal(max_ndim=3, max_len=8, dtypes=REAL_DTYPES))
+def test_phase_only_filter(e: Any, h: Any) -> None:
+    check("_core.phase_only_filter", _core.phase_only_filter, e, h, names=["e", "h"], validate=lambda f: _finite_like(f, e))
+
+
+@SETTINGS
+@given(x=signal(max_ndim=3, max_len=60, dtypes=REAL_DTYPES), cutoff=floats, fs=floats, order=orders)
+def test_zero_phase_lowpass(x: Any, cutoff: Any, fs: Any, order: Any) -> None:
+    # Finding F6 (RELIABILITY.md): a cutoff below ~1e-9 of fs_hz is accepted but designs an
+    # ill-conditioned filter whose output is NaN; until dyn rejects it, such a ratio may only
+    # return the right shape. Every other accepted input must give finite output.
+    extreme = isinstance(cutoff, float) and isinstance(fs, float) and fs > 0 and 0 < cutoff < 1e-6 * fs
+    check("_core.zero_phase_lowpass", _core.zero_phase_lowpass, x, cutoff, fs, order, names=["x", "cutoff_hz", "fs_hz", "order"], validate=(lambda f: _finite_like(f, x)) if not extreme else (lambda f: np.asarray(f).shape == np.asarray(x).shape))
+
+
+@SETTINGS
+@given(u=signal(max_ndim=2, max_len=30, dtypes=REAL_DTYPES), e=signal(max_ndim=2, max_len=30, dtypes=REAL_DTYPES), h=signal(max_ndim=2, max_len=6, dtypes=REAL_DTYPES), gain=floats, cutoff=st.one_of(st.none(), floats), fs=st.one_of(st.none(), floats), order=orders)
+def test_ilc_update(u: Any, e: Any, h: Any, gain: Any, cutoff: Any, fs: Any, order: Any) -> None:
+    check("_core.ilc_update", _core.ilc_update, u, e, h, gain, cutoff, fs, order, names=["u", "e", "h", "gain", "cutoff_hz", "fs_hz", "order"], validate=lambda f: _finite_like(f, u))
+
+
+def _finite_like(out: Any, like: Any) -> None:
+    finite_shape(np.asarray(like).shape)(out)
