@@ -65,9 +65,29 @@ def _good(a: Any, shape_ok: Any) -> bool:
 # --- metrics --------------------------------------------------------------------------
 
 
+sane = st.floats(-1e3, 1e3)
+
+
+@st.composite
+def paths(draw: st.DrawFn, n: int | None = None) -> Any:
+    """Half the time a valid (n, 3) path (any layout), else anything ``signal`` makes."""
+    if draw(st.booleans()):
+        return draw(signal(max_ndim=3, max_len=6))
+    n = draw(st.integers(1, 12)) if n is None else n
+    arr = np.array(draw(st.lists(sane, min_size=3 * n, max_size=3 * n))).reshape(n, 3)
+    return draw(st.sampled_from([arr, np.asfortranarray(arr), arr.astype(np.float32), arr.tolist()]))
+
+
+@st.composite
+def path_pairs(draw: st.DrawFn) -> tuple[Any, Any]:
+    n = draw(st.integers(1, 12))
+    return draw(paths(n)), draw(paths(n))
+
+
 @SETTINGS
-@given(d=signal(max_ndim=3, max_len=6), a=signal(max_ndim=3, max_len=6), chunk=st.one_of(st.integers(-2, 600), st.sampled_from([1.5, "8", None, True])))
-def test_metrics_name_their_argument(d: Any, a: Any, chunk: Any) -> None:
+@given(pair=path_pairs(), chunk=st.one_of(st.integers(-2, 600), st.sampled_from([1.5, "8", None, True])))
+def test_metrics_name_their_argument(pair: tuple[Any, Any], chunk: Any) -> None:
+    d, a = pair
     path = lambda s: len(s) == 2 and s[0] >= 1 and s[1] == 3  # noqa: E731
     gd, ga = _good(d, path), _good(a, path)
     same = gd and ga and np.shape(d) == np.shape(a)
@@ -233,9 +253,25 @@ def test_zero_phase_lowpass(x: Any, cutoff: Any, fs: Any, order: Any) -> None:
     check("_core.zero_phase_lowpass", _core.zero_phase_lowpass, x, cutoff, fs, order, names=["x", "cutoff_hz", "fs_hz", "order"], validate=(lambda f: _finite_like(f, x)) if not extreme else (lambda f: np.asarray(f).shape == np.asarray(x).shape))
 
 
+@st.composite
+def update_args(draw: st.DrawFn) -> tuple[Any, Any, Any]:
+    """(u, e, h): half the time of agreeing shapes with ordinary values, else anything."""
+    if draw(st.booleans()):
+        sig = signal(max_ndim=2, max_len=30, dtypes=REAL_DTYPES)
+        return draw(sig), draw(sig), draw(signal(max_ndim=2, max_len=6, dtypes=REAL_DTYPES))
+    rows, n, taps = draw(st.integers(1, 3)), draw(st.integers(20, 60)), draw(st.integers(1, 6))
+    mk = lambda k: np.array(draw(st.lists(sane, min_size=k, max_size=k)))  # noqa: E731
+    u, e = mk(rows * n).reshape(rows, n), mk(rows * n).reshape(rows, n)
+    h = mk(taps) if draw(st.booleans()) else mk(rows * taps).reshape(rows, taps)
+    if rows == 1 and draw(st.booleans()):
+        u, e = u[0], e[0]
+    return u, np.asfortranarray(e), h
+
+
 @SETTINGS
-@given(u=signal(max_ndim=2, max_len=30, dtypes=REAL_DTYPES), e=signal(max_ndim=2, max_len=30, dtypes=REAL_DTYPES), h=signal(max_ndim=2, max_len=6, dtypes=REAL_DTYPES), gain=floats, cutoff=st.one_of(st.none(), floats), fs=st.one_of(st.none(), floats), order=orders)
-def test_ilc_update(u: Any, e: Any, h: Any, gain: Any, cutoff: Any, fs: Any, order: Any) -> None:
+@given(args=update_args(), gain=st.one_of(floats, st.floats(0.1, 2)), cutoff=st.one_of(st.none(), floats, st.floats(1, 40)), fs=st.one_of(st.none(), floats, st.just(100.0)), order=orders)
+def test_ilc_update(args: tuple[Any, Any, Any], gain: Any, cutoff: Any, fs: Any, order: Any) -> None:
+    u, e, h = args
     check("_core.ilc_update", _core.ilc_update, u, e, h, gain, cutoff, fs, order, names=["u", "e", "h", "gain", "cutoff_hz", "fs_hz", "order"], validate=lambda f: _finite_like(f, u))
 
 
