@@ -294,6 +294,7 @@ proptest! {
         weights in vec_f64(5),
         scale in vector3(),
         reg in any_f64(),
+        floor in any_f64(),
         extra_rows in 0usize..3,
     ) {
         let dls = DlsOptions { condition_limit, max_damping };
@@ -304,7 +305,7 @@ proptest! {
         let _ = no_panic("contraction", || contraction(&j, &gain_m));
         let pairs = vec![SecantPair { dq, residual_mm: err }; n_pairs];
         let _ = no_panic("fit_jacobian_correction", || {
-            fit_jacobian_correction(&pairs, &weights, &scale, reg)
+            fit_jacobian_correction(&pairs, &weights, &scale, reg, floor)
         });
         let options = UpdateOptions {
             learning_gain,
