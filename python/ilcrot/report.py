@@ -14,19 +14,12 @@ import html
 import json
 import math
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ilcrot._atomic import atomic_write
 
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _current_umask()
 
 __all__ = ["Comparison", "write_json", "write_report"]
 
@@ -103,22 +96,6 @@ def _target(row: Comparison) -> str:
     return f"{'≤' if row.lower_is_better else '≥'} {_fmt(row.target)} {row.unit}"
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename, so a reader (or a
-    crash) never sees half a file."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a report is as readable as any file
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_json(path: str | Path, data: Mapping[str, Any]) -> Path:
     """Write ``data`` as indented JSON (keys in insertion order, NaN refused) atomically."""
     p = Path(path)
@@ -130,7 +107,7 @@ def write_json(path: str | Path, data: Mapping[str, Any]) -> Path:
         raise ValueError(f"data: {exc}; record a missing value as null") from exc
     except TypeError as exc:
         raise TypeError(f"data: {exc}") from exc
-    _atomic_write(p, (text + "\n").encode("utf-8"))
+    atomic_write(p, (text + "\n").encode("utf-8"))
     return p
 
 
@@ -184,7 +161,7 @@ def write_report(
         rel = os.path.relpath(Path(fig), out)
         md += [f"### {caption}", "", f"![{caption}]({rel})", ""]
     md_path = out / "report.md"
-    _atomic_write(md_path, "\n".join(md).encode("utf-8"))
+    atomic_write(md_path, "\n".join(md).encode("utf-8"))
 
     esc = html.escape
     parts = [
@@ -223,5 +200,5 @@ def write_report(
         )
     parts.append("</body></html>")
     html_path = out / "report.html"
-    _atomic_write(html_path, "\n".join(parts).encode("utf-8"))
+    atomic_write(html_path, "\n".join(parts).encode("utf-8"))
     return md_path, html_path

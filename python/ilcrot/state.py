@@ -17,7 +17,6 @@ import hashlib
 import io
 import json
 import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -25,14 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from ilcrot._atomic import atomic_write
 
-def _current_umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-_UMASK = _current_umask()
 
 __all__ = ["StateStore", "StateError", "Checkpoint"]
 
@@ -51,32 +44,6 @@ class Checkpoint:
     iteration: int
     arrays: dict[str, np.ndarray]
     meta: dict[str, Any]
-
-
-def _fsync_dir(path: Path) -> None:
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # pragma: no cover - platforms without directory fds
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; a report is as readable as any file
-        os.replace(tmp, path)
-        _fsync_dir(path.parent)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _canonical(config: Mapping[str, Any]) -> str:
@@ -141,7 +108,7 @@ class StateStore:
             "config": self.config,
             "iterations": {str(k): v for k, v in sorted(self._iterations.items())},
         }
-        _atomic_write(self.directory / _MANIFEST, (json.dumps(data, indent=1) + "\n").encode())
+        atomic_write(self.directory / _MANIFEST, (json.dumps(data, indent=1) + "\n").encode())
 
     # -- public ---------------------------------------------------------------------------
     @property
@@ -181,7 +148,7 @@ class StateStore:
         data = buf.getvalue()
         name = f"iter_{int(iteration):04d}.npz"
         path = self.directory / name
-        _atomic_write(path, data)
+        atomic_write(path, data)
         self._iterations[int(iteration)] = hashlib.sha256(data).hexdigest()
         self._write_manifest()
         return path
