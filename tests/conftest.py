@@ -5,6 +5,12 @@ from __future__ import annotations
 from typing import Any
 
 
+def pytest_configure(config: Any) -> None:
+    """hypothesis' failure report imports mypy_extensions, whose DeprecationWarning would turn
+    every falsified example into an INTERNALERROR under ``filterwarnings = error``."""
+    config.addinivalue_line("filterwarnings", "ignore:mypy_extensions.TypedDict is deprecated:DeprecationWarning")
+
+
 def pytest_terminal_summary(terminalreporter: Any) -> None:
     """Print the bad-input counts of the reliability tests (tests/_reliability.py), if any ran."""
     try:
