@@ -40,10 +40,26 @@ def _save(fig: Figure, path: str | Path | None) -> Figure:
     return fig
 
 
+def _real(name: str, value: ArrayLike) -> np.ndarray:
+    """``value`` as a float array: real dtype, rectangular, finite; else an error naming ``name``."""
+    try:
+        raw = np.asarray(value)
+    except ValueError as exc:
+        raise ValueError(f"{name}: expected a rectangular array of real numbers ({exc})") from exc
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{name}: expected real numbers, got dtype {raw.dtype}")
+    arr = raw.astype(float)
+    if not np.isfinite(arr).all():
+        raise ValueError(f"{name}: expected finite values, got NaN or infinity")
+    return arr
+
+
 def _paths(name: str, paths: Sequence[ArrayLike]) -> list[np.ndarray]:
-    out = [np.asarray(p, dtype=float) for p in paths]
-    if not out or any(p.ndim != 2 or p.shape[1] != 3 for p in out):
-        raise ValueError(f"{name}: expected a non-empty list of (n, 3) paths")
+    if isinstance(paths, (str, bytes, np.ndarray)) or not isinstance(paths, Sequence):
+        raise TypeError(f"{name}: expected a list of (n, 3) paths, got {type(paths).__name__}")
+    out = [_real(f"{name}[{i}]", p) for i, p in enumerate(paths)]
+    if not out or any(p.ndim != 2 or p.shape[1] != 3 or p.shape[0] == 0 for p in out):
+        raise ValueError(f"{name}: expected a non-empty list of (n, 3) paths with n >= 1")
     return out
 
 
@@ -95,12 +111,17 @@ def tip_paths(
     ax_b.set_ylim(*lim[1])
     ax_b.set_zlim(*lim[2])
     _path3d(ax_c, after, f"(c) after ILC, zoomed: peak {peak_a:.1f} µm", "µm")
-    n = len(before[0])
-    roll = np.arange(n) if roll_deg is None else np.asarray(roll_deg, dtype=float)
+    n = max(len(p) for p in before + after)
+    roll = np.arange(n) if roll_deg is None else _real("roll_deg", roll_deg)
+    if roll.ndim != 1 or roll.size < n:
+        raise ValueError(f"roll_deg: expected one angle per sample, shape ({n},), got {roll.shape}")
+    # Log axis: a perfect (zero) excursion is drawn at 1 nm, far below any OCT's resolution,
+    # instead of vanishing with matplotlib's "no positive values" warning.
+    floor_um = 1e-3
     for i, (pb, pa) in enumerate(zip(before, after)):
         colour = _REPEAT_COLOURS[i % 10]
-        ax_d.plot(roll[: len(pb)], np.linalg.norm(pb, axis=1), color=colour, lw=1.0, ls="--")
-        ax_d.plot(roll[: len(pa)], np.linalg.norm(pa, axis=1), color=colour, lw=1.4)
+        ax_d.plot(roll[: len(pb)], np.maximum(np.linalg.norm(pb, axis=1), floor_um), color=colour, lw=1.0, ls="--")
+        ax_d.plot(roll[: len(pa)], np.maximum(np.linalg.norm(pa, axis=1), floor_um), color=colour, lw=1.4)
     ax_d.set_yscale("log")
     ax_d.set_xlabel("roll q4 [deg]" if roll_deg is not None else "sample")
     ax_d.set_ylabel("|tip − reference| [µm]")
@@ -129,16 +150,19 @@ def rms_per_iteration(
     ``paper`` = (start, result after 4 iterations) draws the paper's reported values;
     ``extra`` adds further labelled curves (e.g. other seeds, the learned-Jacobian variant).
     """
-    r = np.asarray(rms_um, dtype=float)
+    r = _real("rms_um", rms_um)
     if r.ndim != 1 or r.size == 0:
         raise ValueError(f"rms_um: expected a non-empty 1-D array, got shape {r.shape}")
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     it = np.arange(r.size)
     ax.plot(it, r, "o-", color="C0", lw=2, label=f"{label}: RMS")
     if max_um is not None:
-        ax.plot(it, np.asarray(max_um, dtype=float), "s--", color="C0", alpha=0.6, label=f"{label}: max")
+        m = _real("max_um", max_um)
+        if m.shape != r.shape:
+            raise ValueError(f"max_um: expected the shape of rms_um {r.shape}, got {m.shape}")
+        ax.plot(it, m, "s--", color="C0", alpha=0.6, label=f"{label}: max")
     for i, (name, values) in enumerate((extra or {}).items()):
-        v = np.asarray(values, dtype=float)
+        v = _real(f"extra[{name!r}]", values)
         ax.plot(np.arange(v.size), v, "^-", color=f"C{i + 2}", lw=1.2, label=name)
     if paper is not None:
         ax.plot([0, 4], list(paper), "D", color="0.35", ms=7, label=f"paper: {paper[0]:.0f} → {paper[1]:.0f} µm in 4")
