@@ -290,3 +290,36 @@ def test_ilc_update(args: tuple[Any, Any, Any], gain: Any, cutoff: Any, fs: Any,
 
 def _finite_like(out: Any, like: Any) -> None:
     finite_shape(np.asarray(like).shape)(out)
+
+
+# --- figures (matplotlib, Agg): fewer examples, each draws a figure ---------------------
+
+FIG_SETTINGS = settings(SETTINGS, max_examples=40)
+
+
+valid_path = st.integers(1, 12).flatmap(lambda n: st.lists(sane, min_size=3 * n, max_size=3 * n).map(lambda v: np.array(v).reshape(-1, 3)))
+path_lists = st.one_of(st.lists(valid_path, min_size=1, max_size=2), st.lists(paths(), max_size=3))
+
+
+@FIG_SETTINGS
+@given(before=path_lists, after=path_lists, roll=st.one_of(st.none(), st.none(), signal(max_ndim=2, max_len=14)))
+def test_tip_paths_figure_names_bad_paths(before: Any, after: Any, roll: Any) -> None:
+    import matplotlib.pyplot as plt
+
+    from ilcrot import figures
+
+    ok, fig = check("figures.tip_paths", figures.tip_paths, before, after, roll_deg=roll, names=["before_um", "after_um", "roll_deg"])
+    if ok:
+        plt.close(fig)
+
+
+@FIG_SETTINGS
+@given(r=st.one_of(st.lists(st.floats(0, 1e4), min_size=1, max_size=8), signal(max_ndim=2, max_len=8)), m=st.one_of(st.none(), st.none(), signal(max_ndim=1, max_len=8)))
+def test_rms_per_iteration_figure_names_bad_values(r: Any, m: Any) -> None:
+    import matplotlib.pyplot as plt
+
+    from ilcrot import figures
+
+    ok, fig = check("figures.rms_per_iteration", figures.rms_per_iteration, r, max_um=m, names=["rms_um", "max_um"])
+    if ok:
+        plt.close(fig)
