@@ -177,7 +177,7 @@ def _steps_ok(step: Any, n: int) -> bool:
         return False
     if a.ndim == 0:
         a = np.full(n, float(a))
-    return a.shape == (n,) and bool(np.isfinite(a).all() and (a > 0).all() and (a < SANE).all())
+    return a.shape == (n,) and bool(np.isfinite(a).all() and (a >= 1e-12).all() and (a < SANE).all())
 
 
 @pytest.mark.parametrize("robot", ROBOTS, ids=lambda r: repr(r)[:40])
@@ -376,5 +376,7 @@ def test_ragged_and_non_finite_inputs_name_their_argument() -> None:
         IrissErrors(joint_offsets=[0.0, [0.0]])  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="^seed: "):
         IrissErrors.random(-1)
+    with pytest.raises(ValueError, match="^step: expected finite steps >= 1e-12"):
+        robot.jacobian(ilcrot.IRISS_HOME, method="central", step=5e-324)  # (q+h)-(q-h) = 0: 0/0
     with pytest.raises(ValueError, match="^method: "):
         robot.jacobian(ilcrot.IRISS_HOME, method=np.array(["analytic", "central"]))  # type: ignore[arg-type]

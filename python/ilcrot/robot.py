@@ -38,6 +38,10 @@ IRISS_TIP_DISTANCE_MM: float = float(_core.IRISS_TIP_DISTANCE_MM)
 
 _DH_KEYS = ("type", "theta", "d", "a", "alpha")
 
+# Smallest central-difference step (ilc_core::jacobian::MIN_STEP): below it q + h and q - h
+# round to the same value and the difference quotient is 0/0.
+_MIN_STEP = 1e-12
+
 # One standard deviation per component of IrissErrors.random (scale = 1), with its reason.
 _RANDOM_SIGMA: dict[str, tuple[float, ...]] = {
     # Homing / encoder-index repeatability left after a DH calibration: ~0.1 deg on the arcs,
@@ -376,8 +380,8 @@ class Robot:
             arr = np.full(self.n_joints, float(arr))
         if arr.shape != (self.n_joints,):
             raise ValueError(f"step: expected a scalar or shape ({self.n_joints},), got {arr.shape}")
-        if not (np.isfinite(arr).all() and (arr > 0).all()):
-            raise ValueError(f"step: expected positive finite steps, got {arr!r}")
+        if not (np.isfinite(arr).all() and (arr >= _MIN_STEP).all()):
+            raise ValueError(f"step: expected finite steps >= {_MIN_STEP:g}, got {arr!r}")
         return True, [float(v) for v in arr]
 
     def jacobian(

@@ -42,18 +42,24 @@ pub enum JacobianMethod {
     Central(Step),
 }
 
+/// Smallest central-difference step accepted (rad or mm): far below any useful step (the
+/// default is ~6e-6), large enough that `q ± h` differ for every joint value a robot reaches.
+pub const MIN_STEP: f64 = 1e-12;
+
 /// `∛ε` for f64: the relative step of the default central difference.
 pub const CBRT_EPS: f64 = 6.055_454_452_393_343e-6;
 
 impl JacobianMethod {
     /// Checks the step against a chain of `n` joints: positive, finite, one per joint.
     pub fn check(&self, n: usize) -> Result<()> {
-        let bad = |v: f64| !(v.is_finite() && v > 0.0);
+        // A step below MIN_STEP is lost in rounding ((q + h) - (q - h) = 0 for h = 5e-324 and
+        // q = 1, giving 0/0): such a step is an error, not a NaN Jacobian.
+        let bad = |v: f64| !(v.is_finite() && v >= MIN_STEP);
         match self {
             JacobianMethod::Analytic | JacobianMethod::Central(Step::Auto) => Ok(()),
             JacobianMethod::Central(Step::Uniform(h)) if bad(*h) => Err(IlcError::Value {
                 name: "step",
-                reason: format!("expected a positive finite step, got {h}"),
+                reason: format!("expected a finite step >= {MIN_STEP:e}, got {h}"),
             }),
             JacobianMethod::Central(Step::Uniform(_)) => Ok(()),
             JacobianMethod::Central(Step::PerJoint(h)) => {
@@ -67,7 +73,10 @@ impl JacobianMethod {
                 match h.iter().position(|&v| bad(v)) {
                     Some(i) => Err(IlcError::Value {
                         name: "step",
-                        reason: format!("joint {i}: expected a positive finite step, got {}", h[i]),
+                        reason: format!(
+                            "joint {i}: expected a finite step >= {MIN_STEP:e}, got {}",
+                            h[i]
+                        ),
                     }),
                     None => Ok(()),
                 }

@@ -318,3 +318,28 @@ fn overflowing_results_are_errors_not_infinities() {
     assert!(is_q(chain.tips_into(&q, &mut tips).unwrap_err()));
     assert!(is_q(chain.roll_excursion(&q, 2, 1.0).unwrap_err()));
 }
+
+/// A subnormal step is lost in rounding (`(q + h) - (q - h) = 0`, a 0/0 Jacobian): refused by
+/// name instead.
+#[test]
+fn central_steps_lost_in_rounding_are_refused() {
+    let chain = Chain::iriss(ilc_core::IRISS_TIP_DISTANCE_MM).unwrap();
+    let q = ilc_core::IRISS_HOME;
+    for step in [
+        Step::Uniform(5e-324),
+        Step::PerJoint(vec![1e-3, 1e-3, 1e-13, 1e-3]),
+    ] {
+        let err = chain
+            .jacobian(&q, &JacobianMethod::Central(step))
+            .unwrap_err();
+        assert!(
+            matches!(err, IlcError::Value { name: "step", .. }),
+            "{err:?}"
+        );
+    }
+    let ok = chain.jacobian(
+        &q,
+        &JacobianMethod::Central(Step::Uniform(ilc_core::jacobian::MIN_STEP)),
+    );
+    assert!(ok.unwrap().iter().all(|v| v.is_finite()));
+}
