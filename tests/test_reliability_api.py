@@ -22,6 +22,7 @@ from ilcrot import IrissErrors, Robot
 N_EXAMPLES = 300
 SETTINGS = settings(
     derandomize=True,
+    database=None,  # no replay of saved failures: every run tries exactly the same inputs
     max_examples=N_EXAMPLES,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],

@@ -21,6 +21,7 @@ from ilcrot import _core, config, metrics, report, state, sweep
 N_EXAMPLES = 300
 SETTINGS = settings(
     derandomize=True,
+    database=None,  # no replay of saved failures: every run tries exactly the same inputs
     max_examples=N_EXAMPLES,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],

@@ -159,7 +159,7 @@ def test_bad_jacobian_method_and_step() -> None:
     with pytest.raises(ValueError, match=r"step: expected a scalar or shape \(4,\)"):
         robot.jacobian(IRISS_HOME, method="central", step=[1e-6, 1e-6])
     for bad in (0.0, -1e-6, np.inf, [1e-6, 1e-6, np.nan, 1e-6]):
-        with pytest.raises(ValueError, match="step: expected positive finite"):
+        with pytest.raises(ValueError, match="step: expected finite steps"):
             robot.jacobian(IRISS_HOME, method="central", step=bad)
     with pytest.raises(TypeError, match="step"):
         robot.jacobian(IRISS_HOME, method="central", step="small")
