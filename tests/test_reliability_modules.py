@@ -254,7 +254,15 @@ def _bounded(*arrays: Any) -> bool:
 
 
 @SETTINGS
-@given(x=signal(max_ndim=3, max_len=60, dtypes=REAL_DTYPES), cutoff=floats, fs=floats, order=orders)
+@given(
+    x=st.one_of(
+        signal(max_ndim=3, max_len=60, dtypes=REAL_DTYPES),
+        st.tuples(st.integers(1, 3), st.integers(40, 120)).flatmap(lambda rn: st.lists(sane, min_size=rn[0] * rn[1], max_size=rn[0] * rn[1]).map(lambda v: np.asfortranarray(np.array(v).reshape(rn)))),
+    ),
+    cutoff=st.one_of(floats, st.floats(1, 40)),
+    fs=st.one_of(floats, st.just(100.0)),
+    order=st.one_of(orders, st.integers(1, 4)),
+)
 def test_zero_phase_lowpass(x: Any, cutoff: Any, fs: Any, order: Any) -> None:
     # Finding F6 (RELIABILITY.md): a cutoff below ~1e-9 of fs_hz is accepted but designs an
     # ill-conditioned filter whose output is NaN; until dyn rejects it, such a ratio may only
