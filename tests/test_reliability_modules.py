@@ -21,6 +21,7 @@ from ilcrot import _core, config, metrics, report, state, sweep
 N_EXAMPLES = 300
 SETTINGS = settings(
     derandomize=True,
+    database=None,  # no replay of saved failures: every run tries exactly the same inputs
     max_examples=N_EXAMPLES,
     deadline=None,
     suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
@@ -240,11 +241,28 @@ def test_fir_from_step(g: Any, taps: Any, window: Any) -> None:
 @SETTINGS
 @given(e=signal(max_ndim=3, dtypes=REAL_DTYPES), h=signal(max_ndim=3, max_len=8, dtypes=REAL_DTYPES))
 def test_phase_only_filter(e: Any, h: Any) -> None:
-    check("_core.phase_only_filter", _core.phase_only_filter, e, h, names=["e", "h"], validate=lambda f: _finite_like(f, e))
+    # Finding F8 (RELIABILITY.md): finite e and h whose products overflow (e = [2], h = [1e308])
+    # give inf; until dyn rejects that, only products below 1e300 must stay finite.
+    check("_core.phase_only_filter", _core.phase_only_filter, e, h, names=["e", "h"], validate=lambda f: _finite_like(f, e) if _bounded(e, h) else None)
+
+
+def _bounded(*arrays: Any) -> bool:
+    with np.errstate(all="ignore"):
+        mags = [float(np.max(np.abs(np.asarray(a, dtype=np.float64)), initial=0.0)) for a in arrays]
+        sizes = [max(np.asarray(a).size, 1) for a in arrays]
+        return bool(np.prod(mags) * np.prod(sizes) < 1e300)
 
 
 @SETTINGS
-@given(x=signal(max_ndim=3, max_len=60, dtypes=REAL_DTYPES), cutoff=floats, fs=floats, order=orders)
+@given(
+    x=st.one_of(
+        signal(max_ndim=3, max_len=60, dtypes=REAL_DTYPES),
+        st.tuples(st.integers(1, 3), st.integers(40, 120)).flatmap(lambda rn: st.lists(sane, min_size=rn[0] * rn[1], max_size=rn[0] * rn[1]).map(lambda v: np.asfortranarray(np.array(v).reshape(rn)))),
+    ),
+    cutoff=st.one_of(floats, st.floats(1, 40)),
+    fs=st.one_of(floats, st.just(100.0)),
+    order=st.one_of(orders, st.integers(1, 4)),
+)
 def test_zero_phase_lowpass(x: Any, cutoff: Any, fs: Any, order: Any) -> None:
     # Finding F6 (RELIABILITY.md): a cutoff below ~1e-9 of fs_hz is accepted but designs an
     # ill-conditioned filter whose output is NaN; until dyn rejects it, such a ratio may only
@@ -272,8 +290,45 @@ def update_args(draw: st.DrawFn) -> tuple[Any, Any, Any]:
 @given(args=update_args(), gain=st.one_of(floats, st.floats(0.1, 2)), cutoff=st.one_of(st.none(), floats, st.floats(1, 40)), fs=st.one_of(st.none(), floats, st.just(100.0)), order=orders)
 def test_ilc_update(args: tuple[Any, Any, Any], gain: Any, cutoff: Any, fs: Any, order: Any) -> None:
     u, e, h = args
-    check("_core.ilc_update", _core.ilc_update, u, e, h, gain, cutoff, fs, order, names=["u", "e", "h", "gain", "cutoff_hz", "fs_hz", "order"], validate=lambda f: _finite_like(f, u))
+    # F6 and F8 (RELIABILITY.md): an extreme cutoff ratio or overflowing products may give
+    # NaN/inf until dyn rejects them; everything else accepted must be finite.
+    extreme = isinstance(cutoff, float) and isinstance(fs, float) and fs > 0 and 0 < cutoff < 1e-6 * fs
+    strict = not extreme and _bounded(e, h, gain if isinstance(gain, float) else 1.0) and _bounded(u)
+    check("_core.ilc_update", _core.ilc_update, u, e, h, gain, cutoff, fs, order, names=["u", "e", "h", "gain", "cutoff_hz", "fs_hz", "order"], validate=(lambda f: _finite_like(f, u)) if strict else None)
 
 
 def _finite_like(out: Any, like: Any) -> None:
     finite_shape(np.asarray(like).shape)(out)
+
+
+# --- figures (matplotlib, Agg): fewer examples, each draws a figure ---------------------
+
+FIG_SETTINGS = settings(SETTINGS, max_examples=40)
+
+
+valid_path = st.integers(1, 12).flatmap(lambda n: st.lists(sane, min_size=3 * n, max_size=3 * n).map(lambda v: np.array(v).reshape(-1, 3)))
+path_lists = st.one_of(st.lists(valid_path, min_size=1, max_size=2), st.lists(paths(), max_size=3))
+
+
+@FIG_SETTINGS
+@given(before=path_lists, after=path_lists, roll=st.one_of(st.none(), st.none(), signal(max_ndim=2, max_len=14)))
+def test_tip_paths_figure_names_bad_paths(before: Any, after: Any, roll: Any) -> None:
+    import matplotlib.pyplot as plt
+
+    from ilcrot import figures
+
+    ok, fig = check("figures.tip_paths", figures.tip_paths, before, after, roll_deg=roll, names=["before_um", "after_um", "roll_deg"])
+    if ok:
+        plt.close(fig)
+
+
+@FIG_SETTINGS
+@given(r=st.one_of(st.lists(st.floats(0, 1e4), min_size=1, max_size=8), signal(max_ndim=2, max_len=8)), m=st.one_of(st.none(), st.none(), signal(max_ndim=1, max_len=8)))
+def test_rms_per_iteration_figure_names_bad_values(r: Any, m: Any) -> None:
+    import matplotlib.pyplot as plt
+
+    from ilcrot import figures
+
+    ok, fig = check("figures.rms_per_iteration", figures.rms_per_iteration, r, max_um=m, names=["rms_um", "max_um"])
+    if ok:
+        plt.close(fig)
