@@ -42,10 +42,17 @@ pub struct Rows<'a> {
 impl<'a> Rows<'a> {
     /// Wraps `data` as `rows × cols`, checking the size.
     pub fn new(name: &'static str, data: &'a [f64], rows: usize, cols: usize) -> Result<Self> {
-        if data.len() != rows * cols {
+        let Some(size) = rows.checked_mul(cols) else {
             return Err(IlcError::Shape {
                 name,
-                expected: format!("{rows}·{cols} = {} samples", rows * cols),
+                expected: format!("{rows}·{cols} samples, a count that fits in usize"),
+                got: format!("{}", data.len()),
+            });
+        };
+        if data.len() != size {
+            return Err(IlcError::Shape {
+                name,
+                expected: format!("{rows}·{cols} = {size} samples"),
                 got: format!("{}", data.len()),
             });
         }

@@ -304,7 +304,7 @@ proptest! {
         let _ = no_panic("contraction", || contraction(&j, &gain_m));
         let pairs = vec![SecantPair { dq, residual_mm: err }; n_pairs];
         let _ = no_panic("fit_jacobian_correction", || {
-            fit_jacobian_correction(&pairs, &weights, &scale, reg)
+            fit_jacobian_correction(&pairs, &weights, &scale, reg, -reg)
         });
         let options = UpdateOptions {
             learning_gain,
@@ -450,9 +450,9 @@ proptest! {
         let q = filtered.then_some(QFilter { cutoff_hz: cutoff, fs_hz: fs, order });
         let sane_q = Some(QFilter { cutoff_hz: 50.0, fs_hz: 1000.0, order: order.clamp(1, 4) });
         let _ = no_panic("Rows::new(mismatch)", || Rows::new("u", &u, rows, cols));
-        // Left out: `Rows::new(_, _, usize::MAX, 2)` overflows `rows * cols` and panics in
-        // debug builds (dynamic_ilc.rs:45; a finding for dyn in RELIABILITY.md). Bindings
-        // build `Rows` from numpy shapes, whose product cannot overflow, so Python never sees it.
+        // Finding F5 (fixed): a size `rows * cols` beyond usize is an error, not an overflow.
+        let huge = no_panic("Rows::new(overflow)", || Rows::new("u", &u, usize::MAX, cols.max(2)));
+        prop_assert!(huge.is_err());
         let triple = (
             no_panic("Rows::new(u)", || Rows::new("u", &uf, rows, cols)),
             no_panic("Rows::new(e)", || Rows::new("e", &ef, rows, cols)),

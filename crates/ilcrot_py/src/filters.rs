@@ -2,23 +2,25 @@
 //! Butterworth, the update, the norm-optimal step and the frequency-domain certificate.
 //!
 //! Signals keep time on the last axis; any leading axes are rows (joints). Arrays are borrowed
-//! when C-contiguous float64 and copied otherwise (other dtypes are cast); the GIL is released
-//! around the numerics.
+//! when C-contiguous float64 and copied otherwise (bool, int and float dtypes are cast; complex,
+//! str and object-of-non-numbers are a `TypeError` naming the argument, see `arrays.rs`); the GIL
+//! is released around the numerics. Scalars are converted by hand so that a wrong type names its
+//! argument, and every result is checked once for float64 overflow (finite but huge inputs).
 
+use crate::arrays::{check_finite_output, float_arg, int_arg, opt_float_arg, real_array, str_arg};
 use crate::errors::ilc_err;
 use ilc_core::certificate::{certificate, Learning};
 use ilc_core::dynamic_ilc::{ilc_update, phase_only_rows, zero_phase_rows, QFilter, Rows};
 use ilc_core::fir::{fir_from_step, Window};
 use ilc_core::norm_optimal::norm_optimal_step;
+use ilc_core::zero_phase::lfilter_zi;
 use numpy::ndarray::{ArrayD, IxDyn};
-use numpy::{
-    AllowTypeChange, IntoPyArray, PyArray1, PyArrayDyn, PyArrayLikeDyn, PyUntypedArrayMethods,
-};
+use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::borrow::Cow;
 
-type ArrayIn<'py> = PyArrayLikeDyn<'py, f64, AllowTypeChange>;
+type ArrayIn<'py> = PyReadonlyArrayDyn<'py, f64>;
 
 /// A signal array seen as rows of samples (time on the last axis).
 struct Signal<'a> {
@@ -72,7 +74,8 @@ fn to_py<'py>(
     Ok(arr.into_pyarray(py))
 }
 
-fn order_arg(order: i64) -> PyResult<usize> {
+fn order_arg(order: &Bound<'_, PyAny>) -> PyResult<usize> {
+    let order = int_arg(order, "order", "a Butterworth order of at least 1")?;
     if order < 1 {
         return Err(PyValueError::new_err(format!(
             "order: expected a Butterworth order of at least 1, got {order}"
@@ -81,8 +84,37 @@ fn order_arg(order: i64) -> PyResult<usize> {
     usize::try_from(order).map_err(|_| PyValueError::new_err("order: too large"))
 }
 
-fn q_filter(cutoff_hz: Option<f64>, fs_hz: Option<f64>, order: i64) -> PyResult<Option<QFilter>> {
-    let order = order_arg(order)?;
+/// Smallest accepted relative error of the design's DC gain `Σb/Σa` (exactly 1 in exact
+/// arithmetic). A cutoff far below the sampling rate (about `cutoff_hz/fs_hz < 1e-5` at order 8,
+/// `< 1e-16` at order 1) puts the poles so close to `z = 1` that the transfer-function form
+/// loses every digit and filtfilt returns NaN or garbage; such a design is refused.
+const DC_GAIN_TOL: f64 = 1e-6;
+
+/// Designs `q` and checks that the design is numerically usable (F6 of RELIABILITY.md).
+fn checked_design(q: &QFilter) -> PyResult<()> {
+    let tf = q.design().map_err(ilc_err)?;
+    let dc = tf.b.iter().sum::<f64>() / tf.a.iter().sum::<f64>();
+    let usable = tf.b.iter().chain(&tf.a).all(|v| v.is_finite())
+        && (dc - 1.0).abs() <= DC_GAIN_TOL
+        && lfilter_zi(&tf).iter().all(|v| v.is_finite());
+    if usable {
+        return Ok(());
+    }
+    Err(PyValueError::new_err(format!(
+        "cutoff_hz: cutoff_hz/fs_hz = {:e} is too small for an order-{} Butterworth design in \
+         float64 (its DC gain is off by more than {DC_GAIN_TOL:e}); raise cutoff_hz, lower order \
+         or resample the signal at a lower fs_hz",
+        q.cutoff_hz / q.fs_hz,
+        q.order
+    )))
+}
+
+fn q_filter(
+    cutoff_hz: Option<f64>,
+    fs_hz: Option<f64>,
+    order: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Option<QFilter>> {
+    let order = order_or_default(order)?;
     match (cutoff_hz, fs_hz) {
         (None, _) => Ok(None),
         (Some(_), None) => Err(PyValueError::new_err(
@@ -94,7 +126,7 @@ fn q_filter(cutoff_hz: Option<f64>, fs_hz: Option<f64>, order: i64) -> PyResult<
                 fs_hz,
                 order,
             };
-            q.design().map_err(ilc_err)?;
+            checked_design(&q)?;
             Ok(Some(q))
         }
     }
@@ -115,31 +147,41 @@ fn check_taps_match(e: &Signal<'_>, h: &Signal<'_>) -> PyResult<()> {
 #[pyfunction(name = "fir_from_step", signature = (g, taps, window=None))]
 fn fir_from_step_py<'py>(
     py: Python<'py>,
-    g: ArrayIn<'py>,
-    taps: i64,
-    window: Option<&str>,
+    g: &Bound<'py, PyAny>,
+    taps: &Bound<'py, PyAny>,
+    window: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let window = match window {
+    let expected_window = "None or \"blackmanharris\"";
+    let window = match window.filter(|w| !w.is_none()) {
         None => Window::None,
-        Some(w) if w.eq_ignore_ascii_case("blackmanharris") => Window::BlackmanHarris,
-        Some(w) => {
-            return Err(PyValueError::new_err(format!(
-                "window: expected None or \"blackmanharris\", got {w:?}"
-            )))
-        }
+        Some(w) => match str_arg(w, "window", expected_window)? {
+            w if w.eq_ignore_ascii_case("blackmanharris") => Window::BlackmanHarris,
+            w => {
+                return Err(PyValueError::new_err(format!(
+                    "window: expected {expected_window}, got {w:?}"
+                )))
+            }
+        },
     };
+    let taps = int_arg(
+        taps,
+        "taps",
+        "a tap count of at least 1, at most the length of g",
+    )?;
     if taps < 1 {
         return Err(PyValueError::new_err(format!(
             "taps: expected at least 1 tap, got {taps}"
         )));
     }
     let taps = usize::try_from(taps).map_err(|_| PyValueError::new_err("taps: too large"))?;
+    let g = real_array(g, "g")?;
     let g = signal(&g, "g", 2)?;
     let rows = g.rows("g")?;
     let out: Result<Vec<Vec<f64>>, _> = (0..rows.rows)
         .map(|i| fir_from_step(rows.row(i), taps, window))
         .collect();
     let out = out.map_err(ilc_err)?.concat();
+    check_finite_output(&out, "g", "scale the step response g down")?;
     let mut shape = g.shape.clone();
     let last = shape.len() - 1;
     shape[last] = taps;
@@ -150,32 +192,41 @@ fn fir_from_step_py<'py>(
 #[pyfunction(name = "phase_only_filter")]
 fn phase_only_filter_py<'py>(
     py: Python<'py>,
-    e: ArrayIn<'py>,
-    h: ArrayIn<'py>,
+    e: &Bound<'py, PyAny>,
+    h: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let (e, h) = (real_array(e, "e")?, real_array(h, "h")?);
     let (e, h) = (signal(&e, "e", 2)?, signal(&h, "h", 2)?);
     check_taps_match(&e, &h)?;
     let (er, hr) = (e.rows("e")?, h.rows("h")?);
     let out = py.detach(|| phase_only_rows(er, hr)).map_err(ilc_err)?;
+    check_finite_output(&out, "e, h", "scale e or h down")?;
     to_py(py, &e.shape, out)
 }
 
 /// `scipy.signal.filtfilt(*scipy.signal.butter(order, cutoff_hz, fs=fs_hz), x)`, along the last
 /// axis.
-#[pyfunction(name = "zero_phase_lowpass", signature = (x, cutoff_hz, fs_hz, order=2))]
+// `None` defaults stand for the documented ones (shown by `text_signature`), so that every
+// argument arrives unconverted and a wrong type is reported under its name.
+#[pyfunction(
+    name = "zero_phase_lowpass",
+    signature = (x, cutoff_hz, fs_hz, order=None),
+    text_signature = "(x, cutoff_hz, fs_hz, order=2)"
+)]
 fn zero_phase_lowpass_py<'py>(
     py: Python<'py>,
-    x: ArrayIn<'py>,
-    cutoff_hz: f64,
-    fs_hz: f64,
-    order: i64,
+    x: &Bound<'py, PyAny>,
+    cutoff_hz: &Bound<'py, PyAny>,
+    fs_hz: &Bound<'py, PyAny>,
+    order: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
     let q = QFilter {
-        cutoff_hz,
-        fs_hz,
-        order: order_arg(order)?,
+        cutoff_hz: float_arg(cutoff_hz, "cutoff_hz")?,
+        fs_hz: float_arg(fs_hz, "fs_hz")?,
+        order: order_or_default(order)?,
     };
-    q.design().map_err(ilc_err)?;
+    checked_design(&q)?;
+    let x = real_array(x, "x")?;
     let x = signal(&x, "x", 32)?;
     if x.data.iter().any(|v| !v.is_finite()) {
         return Err(PyValueError::new_err(
@@ -184,23 +235,46 @@ fn zero_phase_lowpass_py<'py>(
     }
     let xr = x.rows("x")?;
     let out = py.detach(|| zero_phase_rows(xr, q)).map_err(ilc_err)?;
+    check_finite_output(&out, "x", "scale x down")?;
     to_py(py, &x.shape, out)
 }
 
+/// The Butterworth order, 2 when not given.
+fn order_or_default(order: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
+    match order.filter(|o| !o.is_none()) {
+        None => Ok(2),
+        Some(o) => order_arg(o),
+    }
+}
+
 /// One dynamic ILC update `Q(u + gain·Hᵀe)` (paper, "Compensating Motor Dynamic").
-#[pyfunction(name = "ilc_update", signature = (u, e, h, gain=1.0, cutoff_hz=None, fs_hz=None, order=2))]
+#[pyfunction(
+    name = "ilc_update",
+    signature = (u, e, h, gain=None, cutoff_hz=None, fs_hz=None, order=None),
+    text_signature = "(u, e, h, gain=1.0, cutoff_hz=None, fs_hz=None, order=2)"
+)]
 #[allow(clippy::too_many_arguments)]
 fn ilc_update_py<'py>(
     py: Python<'py>,
-    u: ArrayIn<'py>,
-    e: ArrayIn<'py>,
-    h: ArrayIn<'py>,
-    gain: f64,
-    cutoff_hz: Option<f64>,
-    fs_hz: Option<f64>,
-    order: i64,
+    u: &Bound<'py, PyAny>,
+    e: &Bound<'py, PyAny>,
+    h: &Bound<'py, PyAny>,
+    gain: Option<&Bound<'py, PyAny>>,
+    cutoff_hz: Option<&Bound<'py, PyAny>>,
+    fs_hz: Option<&Bound<'py, PyAny>>,
+    order: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let gain = opt_float_arg(gain, "gain")?.unwrap_or(1.0);
+    let (cutoff_hz, fs_hz) = (
+        opt_float_arg(cutoff_hz, "cutoff_hz")?,
+        opt_float_arg(fs_hz, "fs_hz")?,
+    );
     let q = q_filter(cutoff_hz, fs_hz, order)?;
+    let (u, e, h) = (
+        real_array(u, "u")?,
+        real_array(e, "e")?,
+        real_array(h, "h")?,
+    );
     let (u, e, h) = (
         signal(&u, "u", 2)?,
         signal(&e, "e", 2)?,
@@ -217,6 +291,7 @@ fn ilc_update_py<'py>(
     let out = py
         .detach(|| ilc_update(ur, er, hr, gain, q))
         .map_err(ilc_err)?;
+    check_finite_output(&out, "u, e, h, gain", "scale u, e, h or gain down")?;
     to_py(py, &u.shape, out)
 }
 
@@ -224,10 +299,12 @@ fn ilc_update_py<'py>(
 #[pyfunction(name = "norm_optimal_step")]
 fn norm_optimal_step_py<'py>(
     py: Python<'py>,
-    e: ArrayIn<'py>,
-    h: ArrayIn<'py>,
-    rho: f64,
+    e: &Bound<'py, PyAny>,
+    h: &Bound<'py, PyAny>,
+    rho: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let rho = float_arg(rho, "rho")?;
+    let (e, h) = (real_array(e, "e")?, real_array(h, "h")?);
     let (e, h) = (signal(&e, "e", 2)?, signal(&h, "h", 2)?);
     check_taps_match(&e, &h)?;
     let (er, hr) = (e.rows("e")?, h.rows("h")?);
@@ -241,6 +318,7 @@ fn norm_optimal_step_py<'py>(
             Ok(out)
         })
         .map_err(ilc_err)?;
+    check_finite_output(&out, "e, h, rho", "scale e or h down, or raise rho")?;
     to_py(py, &e.shape, out)
 }
 
@@ -248,36 +326,57 @@ fn norm_optimal_step_py<'py>(
 /// max_safe_gain)`.
 #[pyfunction(
     name = "convergence_certificate",
-    signature = (h, g_plant, gain, method="phase_only", rho=0.1, cutoff_hz=None, fs_hz=1000.0, order=2, n_freq=2049)
+    signature = (h, g_plant, gain, method=None, rho=None, cutoff_hz=None, fs_hz=None, order=None, n_freq=None),
+    text_signature = "(h, g_plant, gain, method='phase_only', rho=0.1, cutoff_hz=None, fs_hz=1000.0, order=2, n_freq=2049)"
 )]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn convergence_certificate_py<'py>(
     py: Python<'py>,
-    h: ArrayIn<'py>,
-    g_plant: ArrayIn<'py>,
-    gain: f64,
-    method: &str,
-    rho: f64,
-    cutoff_hz: Option<f64>,
-    fs_hz: f64,
-    order: i64,
-    n_freq: usize,
+    h: &Bound<'py, PyAny>,
+    g_plant: &Bound<'py, PyAny>,
+    gain: &Bound<'py, PyAny>,
+    method: Option<&Bound<'py, PyAny>>,
+    rho: Option<&Bound<'py, PyAny>>,
+    cutoff_hz: Option<&Bound<'py, PyAny>>,
+    fs_hz: Option<&Bound<'py, PyAny>>,
+    order: Option<&Bound<'py, PyAny>>,
+    n_freq: Option<&Bound<'py, PyAny>>,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
     f64,
 )> {
-    let learning = match method {
+    let gain = float_arg(gain, "gain")?;
+    let rho = opt_float_arg(rho, "rho")?.unwrap_or(0.1);
+    let expected_method = "\"phase_only\" or \"norm_optimal\"";
+    let method = match method.filter(|m| !m.is_none()) {
+        None => "phase_only".to_string(),
+        Some(m) => str_arg(m, "method", expected_method)?,
+    };
+    let learning = match method.as_str() {
         "phase_only" => Learning::PhaseOnly,
         "norm_optimal" => Learning::NormOptimal { rho },
         other => {
             return Err(PyValueError::new_err(format!(
-                "method: expected \"phase_only\" or \"norm_optimal\", got {other:?}"
+                "method: expected {expected_method}, got {other:?}"
             )))
         }
     };
+    let cutoff_hz = opt_float_arg(cutoff_hz, "cutoff_hz")?;
+    let fs_hz = opt_float_arg(fs_hz, "fs_hz")?.unwrap_or(1000.0);
     let q = q_filter(cutoff_hz, Some(fs_hz), order)?;
+    let n_freq = match n_freq.filter(|n| !n.is_none()) {
+        None => 2049,
+        Some(n) => {
+            let expected = "a frequency count of at least 2";
+            let n = int_arg(n, "n_freq", expected)?;
+            usize::try_from(n).map_err(|_| {
+                PyValueError::new_err(format!("n_freq: expected {expected}, got {n}"))
+            })?
+        }
+    };
+    let (h, g_plant) = (real_array(h, "h")?, real_array(g_plant, "g_plant")?);
     let (h, g) = (signal(&h, "h", 1)?, signal(&g_plant, "g_plant", 1)?);
     let (hd, gd) = (&*h.data, &*g.data);
     let cert = py
