@@ -16,6 +16,7 @@ from _reliability import check, finite_shape
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import ilcrot as ilcrot_api
 from ilcrot import _core, config, metrics, report, state, sweep
 
 N_EXAMPLES = 300
@@ -221,19 +222,25 @@ def test_sweep_names_seeds_and_workers(seeds: Any, workers: Any) -> None:
 
 # --- dynamic-ILC filters (names fixed by DESIGN.md; ilcrot._core until re-exported) -----------
 
-# Left out until dyn's bindings check them (RELIABILITY.md, findings F1-F4): complex, str and
-# object arrays (numpy's cast error or a ComplexWarning, naming no argument), float or str
-# orders and tap counts (pyo3's "'float' object cannot be interpreted as an integer"), ints
-# beyond i64 (OverflowError). Every other input is fuzzed.
-REAL_DTYPES = ["float64", "float32", "int64", "uint8", "bool"]
-orders = st.integers(-2, 12)
+# Every dtype ``signal`` makes (complex, str and object included: RELIABILITY.md F1/F2, fixed),
+# and orders / tap counts / windows / gains of the wrong type or beyond int64 (F3/F4/F7, fixed).
+REAL_DTYPES = DTYPES
+BAD_SCALARS = [2.5, 2.0, "2", b"2", 1j, 2**70, -(2**70), 2**2000, True, [2], np.float64(2.0)]
+orders = st.one_of(st.integers(-2, 12), st.sampled_from([None, np.int64(3), *BAD_SCALARS]))
+taps_st = st.one_of(st.integers(-(2**63), 50), st.sampled_from([np.int64(2), None, *BAD_SCALARS]))
+windows = st.sampled_from([None, "blackmanharris", "BlackmanHarris", "hann", "", 3, 1.5, b"blackmanharris", ["hann"]])
+gains = st.one_of(floats, st.floats(0.1, 2), st.sampled_from(["x", 1j, 2**2000, True, None, np.float32(0.5)]))
+
+
+def _is_int(v: Any) -> bool:
+    return (type(v) is int or isinstance(v, np.integer)) and not isinstance(v, bool)
 
 
 @SETTINGS
-@given(g=signal(max_ndim=3, dtypes=REAL_DTYPES), taps=st.integers(-(2**63), 50), window=st.sampled_from([None, "blackmanharris", "BlackmanHarris", "hann", ""]))  # non-str: F7
+@given(g=signal(max_ndim=3, dtypes=REAL_DTYPES), taps=taps_st, window=windows)
 def test_fir_from_step(g: Any, taps: Any, window: Any) -> None:
     ok_g = _good(g, lambda s: len(s) in (1, 2) and s[-1] >= 1)
-    ok_taps = isinstance(taps, int) and 1 <= taps <= (np.shape(g)[-1] if ok_g else 0)
+    ok_taps = _is_int(taps) and 1 <= taps <= (np.shape(g)[-1] if ok_g else 0)
     check("_core.fir_from_step", _core.fir_from_step, g, taps, window, names=["g", "taps", "window"], must_succeed=ok_g and ok_taps and window in (None, "blackmanharris"))
 
 
@@ -244,13 +251,11 @@ def test_phase_only_filter(e: Any, h: Any) -> None:
 
 
 @SETTINGS
-@given(x=signal(max_ndim=3, max_len=60, dtypes=REAL_DTYPES), cutoff=floats, fs=floats, order=orders)
+@given(x=signal(max_ndim=3, max_len=60, dtypes=REAL_DTYPES), cutoff=st.one_of(floats, st.floats(0.5, 40)), fs=st.one_of(floats, st.just(100.0)), order=orders)
 def test_zero_phase_lowpass(x: Any, cutoff: Any, fs: Any, order: Any) -> None:
-    # Finding F6 (RELIABILITY.md): a cutoff below ~1e-9 of fs_hz is accepted but designs an
-    # ill-conditioned filter whose output is NaN; until dyn rejects it, such a ratio may only
-    # return the right shape. Every other accepted input must give finite output.
-    extreme = isinstance(cutoff, float) and isinstance(fs, float) and fs > 0 and 0 < cutoff < 1e-6 * fs
-    check("_core.zero_phase_lowpass", _core.zero_phase_lowpass, x, cutoff, fs, order, names=["x", "cutoff_hz", "fs_hz", "order"], validate=(lambda f: _finite_like(f, x)) if not extreme else (lambda f: np.asarray(f).shape == np.asarray(x).shape))
+    # F6 (fixed): a cutoff far below fs_hz (an ill-conditioned design) is refused on cutoff_hz,
+    # so every accepted input gives finite output.
+    check("_core.zero_phase_lowpass", _core.zero_phase_lowpass, x, cutoff, fs, order, names=["x", "cutoff_hz", "fs_hz", "order"], validate=lambda f: _finite_like(f, x))
 
 
 @st.composite
@@ -269,7 +274,7 @@ def update_args(draw: st.DrawFn) -> tuple[Any, Any, Any]:
 
 
 @SETTINGS
-@given(args=update_args(), gain=st.one_of(floats, st.floats(0.1, 2)), cutoff=st.one_of(st.none(), floats, st.floats(1, 40)), fs=st.one_of(st.none(), floats, st.just(100.0)), order=orders)
+@given(args=update_args(), gain=gains, cutoff=st.one_of(st.none(), floats, st.floats(1, 40)), fs=st.one_of(st.none(), floats, st.just(100.0)), order=orders)
 def test_ilc_update(args: tuple[Any, Any, Any], gain: Any, cutoff: Any, fs: Any, order: Any) -> None:
     u, e, h = args
     check("_core.ilc_update", _core.ilc_update, u, e, h, gain, cutoff, fs, order, names=["u", "e", "h", "gain", "cutoff_hz", "fs_hz", "order"], validate=lambda f: _finite_like(f, u))
@@ -277,3 +282,90 @@ def test_ilc_update(args: tuple[Any, Any, Any], gain: Any, cutoff: Any, fs: Any,
 
 def _finite_like(out: Any, like: Any) -> None:
     finite_shape(np.asarray(like).shape)(out)
+
+
+@SETTINGS
+@given(e=signal(max_ndim=3, max_len=30, dtypes=REAL_DTYPES), h=signal(max_ndim=2, max_len=6, dtypes=REAL_DTYPES), rho=gains)
+def test_norm_optimal_step(e: Any, h: Any, rho: Any) -> None:
+    check("_core.norm_optimal_step", _core.norm_optimal_step, e, h, rho, names=["e", "h", "rho"], validate=lambda f: _finite_like(f, e))
+
+
+@st.composite
+def certificate_args(draw: st.DrawFn) -> tuple[Any, ...]:
+    """(h, g_plant, gain, method, rho, cutoff_hz, fs_hz, order, n_freq): half the time ordinary
+    values (so the certificate is computed and checked), else anything."""
+    if draw(st.booleans()):
+        taps = st.lists(st.floats(-1, 1), min_size=1, max_size=8).map(np.array)
+        return (
+            draw(taps), draw(taps), draw(st.floats(0.05, 2)), draw(st.sampled_from(["phase_only", "norm_optimal"])),
+            draw(st.floats(1e-3, 10)), draw(st.one_of(st.none(), st.floats(5, 400))), 1000.0, draw(st.integers(1, 6)), draw(st.integers(2, 300)),
+        )
+    return (
+        draw(signal(max_ndim=2, max_len=8, dtypes=REAL_DTYPES)), draw(signal(max_ndim=2, max_len=8, dtypes=REAL_DTYPES)), draw(gains),
+        draw(st.sampled_from(["phase_only", "norm_optimal", "other", None, 3])), draw(gains),
+        draw(st.one_of(st.none(), floats, st.sampled_from(["1", 1j]))), draw(st.one_of(floats, st.just(1000.0), st.sampled_from(["1", None]))),
+        draw(orders), draw(st.one_of(st.integers(-3, 300), st.sampled_from([2.5, "9", 2**70, None]))),
+    )
+
+
+@SETTINGS
+@given(args=certificate_args())
+def test_convergence_certificate(args: tuple[Any, ...]) -> None:
+    def validate(out: Any) -> None:
+        freq, q_gain, contraction, max_gain = out
+        assert len(freq) == len(q_gain) == len(contraction)
+        assert np.isfinite(freq).all() and not np.isnan(contraction).any() and not math.isnan(max_gain)
+
+    names = ["h", "g_plant", "gain", "method", "rho", "cutoff_hz", "fs_hz", "order", "n_freq"]
+    check("_core.convergence_certificate", _core.convergence_certificate, *args, names=names, validate=validate)
+
+
+# Finite but huge inputs: the float64 arithmetic may overflow, which must be a ValueError
+# naming the inputs, never an inf/NaN result (fixed: each output is checked once).
+huge = st.lists(st.one_of(st.floats(1e300, 1.7e308), st.floats(-1.7e308, -1e300), st.floats(-10, 10)), min_size=20, max_size=40)
+
+
+@SETTINGS
+@given(e=huge, h=st.lists(st.one_of(st.floats(1e300, 1.7e308), st.floats(-2, 2)), min_size=1, max_size=6), gain=st.floats(-1e300, 1e300), cutoff=st.floats(1, 40))
+def test_huge_finite_values_overflow_cleanly(e: list[float], h: list[float], gain: float, cutoff: float) -> None:
+    e_arr, h_arr = np.array(e), np.array(h)
+    check("_core.phase_only_filter", _core.phase_only_filter, e_arr, h_arr, names=["e", "h"], validate=lambda f: _finite_like(f, e_arr))
+    check("_core.ilc_update", _core.ilc_update, e_arr, e_arr, h_arr, gain, cutoff, 100.0, 2, names=["u", "e", "h", "gain"], validate=lambda f: _finite_like(f, e_arr))
+    check("_core.zero_phase_lowpass", _core.zero_phase_lowpass, e_arr, cutoff, 100.0, 4, names=["x"], validate=lambda f: _finite_like(f, e_arr))
+    check("_core.norm_optimal_step", _core.norm_optimal_step, e_arr, h_arr, 1e-300, names=["e", "h", "rho"], validate=lambda f: _finite_like(f, e_arr))
+    check("_core.fir_from_step", _core.fir_from_step, e_arr, len(e_arr), names=["g"], validate=finite_shape((len(e_arr),)))
+
+
+# The inputs of each finding in RELIABILITY.md, with the exact error they now give.
+FINDINGS: list[tuple[str, Any, type[Exception], str]] = [
+    ("F1", lambda: _core.fir_from_step(np.array([1 + 1j, 2]), 1), TypeError, "g: expected real numbers, got complex128"),
+    ("F1", lambda: ilcrot_api.ilc_update(np.ones(5), np.ones(5) * 1j, [1.0]), TypeError, "e: expected real numbers, got complex128"),
+    ("F2", lambda: _core.phase_only_filter(np.array(["a"]), [1.0]), TypeError, "e: expected real numbers"),
+    ("F2", lambda: _core.phase_only_filter([1j], [1.0]), TypeError, "e: expected real numbers, got complex128"),
+    ("F2", lambda: _core.zero_phase_lowpass(np.array([1.0, "x"], dtype=object), 1.0, 10.0), TypeError, "x: expected real numbers"),
+    ("F3", lambda: _core.fir_from_step(np.ones(5), 2.5), TypeError, "taps: expected an int, got float"),
+    ("F3", lambda: _core.zero_phase_lowpass(np.ones(50), 10.0, 100.0, 2.0), TypeError, "order: expected an int, got float"),
+    ("F3", lambda: _core.ilc_update(np.ones(5), np.ones(5), [1.0], "x"), TypeError, "gain: expected a real number, got str"),
+    ("F4", lambda: _core.fir_from_step(np.ones(5), 2**70), ValueError, "taps: expected a tap count"),
+    ("F6", lambda: _core.zero_phase_lowpass(np.zeros(7), cutoff_hz=5.960464477539063e-08, fs_hz=3373259427.0, order=1), ValueError, "cutoff_hz: cutoff_hz/fs_hz"),
+    ("F7", lambda: _core.fir_from_step(np.ones(3), 1, window=3), TypeError, "window: expected None or"),
+    ("overflow", lambda: _core.phase_only_filter(np.array([2.0]), np.array([1e308])), ValueError, "e, h: the result overflowed float64"),
+    ("overflow", lambda: _core.ilc_update(np.array([1e308]), np.array([1e308]), [1.0]), ValueError, "u, e, h, gain: the result overflowed"),
+]
+
+
+@pytest.mark.parametrize(("finding", "call", "exc", "message"), FINDINGS, ids=[f"{f[0]}-{i}" for i, f in enumerate(FINDINGS)])
+def test_each_finding_now_raises_a_named_error(finding: str, call: Any, exc: type[Exception], message: str) -> None:
+    with pytest.raises(exc) as info:
+        call()
+    assert str(info.value).startswith(message), str(info.value)
+
+
+def test_the_design_check_refuses_only_where_float64_loses_the_filter() -> None:
+    # F6's bound is the design's DC gain (off by > 1e-4), not a fixed ratio: a small ratio at
+    # a low order still filters (scipy agrees), a high order at the same ratio is refused.
+    x = np.sin(np.linspace(0, 20, 400))
+    ours = _core.zero_phase_lowpass(x, 1e-2, 1000.0, 2)
+    assert np.isfinite(ours).all()
+    with pytest.raises(ValueError, match="cutoff_hz"):
+        _core.zero_phase_lowpass(x, 1e-2, 1000.0, 8)

@@ -14,6 +14,7 @@ use ilc_core::dynamic_ilc::{ilc_update, phase_only_rows, zero_phase_rows, QFilte
 use ilc_core::fir::{fir_from_step, Window};
 use ilc_core::norm_optimal::norm_optimal_step;
 use ilc_core::zero_phase::lfilter_zi;
+use ilc_core::IlcError;
 use numpy::ndarray::{ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -84,11 +85,12 @@ fn order_arg(order: &Bound<'_, PyAny>) -> PyResult<usize> {
     usize::try_from(order).map_err(|_| PyValueError::new_err("order: too large"))
 }
 
-/// Smallest accepted relative error of the design's DC gain `Σb/Σa` (exactly 1 in exact
-/// arithmetic). A cutoff far below the sampling rate (about `cutoff_hz/fs_hz < 1e-5` at order 8,
-/// `< 1e-16` at order 1) puts the poles so close to `z = 1` that the transfer-function form
-/// loses every digit and filtfilt returns NaN or garbage; such a design is refused.
-const DC_GAIN_TOL: f64 = 1e-6;
+/// Largest accepted relative error of the design's DC gain `Σb/Σa` (exactly 1 in exact
+/// arithmetic). A cutoff far below the sampling rate puts the poles so close to `z = 1` that the
+/// transfer-function form (scipy's `butter(..., output="ba")` too) loses its digits and filtfilt
+/// returns NaN or garbage: with this bound the refusal starts near `cutoff_hz/fs_hz = 1e-14` at
+/// order 1, `1e-7` at order 2, `3e-4` at order 4 and `1e-2` at order 8.
+const DC_GAIN_TOL: f64 = 1e-4;
 
 /// Designs `q` and checks that the design is numerically usable (F6 of RELIABILITY.md).
 fn checked_design(q: &QFilter) -> PyResult<()> {
@@ -290,7 +292,11 @@ fn ilc_update_py<'py>(
     let (ur, er, hr) = (u.rows("u")?, e.rows("e")?, h.rows("h")?);
     let out = py
         .detach(|| ilc_update(ur, er, hr, gain, q))
-        .map_err(ilc_err)?;
+        .map_err(|err| match err {
+            // The Q filter runs on `u + gain·Hᵀe`, which has the length of u.
+            IlcError::Value { name: "x", reason } => PyValueError::new_err(format!("u: {reason}")),
+            other => ilc_err(other),
+        })?;
     check_finite_output(&out, "u, e, h, gain", "scale u, e, h or gain down")?;
     to_py(py, &u.shape, out)
 }
