@@ -28,9 +28,13 @@ proptest! {
     ) {
         // The odd extension of a constant is constant and lfilter_zi starts the filter in its
         // steady state: a constant passes unchanged.
+        // Up to the design's own rounding: at order 5 and cutoff/fs = 5e-3 the float64
+        // coefficients' DC gain Σb/Σa is already off by ~1e-9, and filtfilt applies it twice.
+        let tf = butter_lowpass(order, cutoff, 1000.0).unwrap();
+        let dc_err = (tf.b.iter().sum::<f64>() / tf.a.iter().sum::<f64>() - 1.0).abs();
         let y = zero_phase_lowpass(&vec![c; n], cutoff, 1000.0, order).unwrap();
         for v in &y {
-            prop_assert!((v - c).abs() <= 1e-9 * (c.abs() + 1.0));
+            prop_assert!((v - c).abs() <= (1e-9 + 4.0 * dc_err) * (c.abs() + 1.0));
         }
     }
 

@@ -208,6 +208,11 @@ fn phase_only_filter_py<'py>(
 
 /// `scipy.signal.filtfilt(*scipy.signal.butter(order, cutoff_hz, fs=fs_hz), x)`, along the last
 /// axis.
+///
+/// Raises `ValueError` naming `cutoff_hz` when float64 cannot hold the design (its DC gain off by
+/// more than 1e-4: below about `cutoff_hz/fs_hz` = 1e-7 at order 2, 3e-4 at order 4, 1e-2 at
+/// order 8), naming `x` when the result overflows float64; `TypeError` naming the argument for a
+/// complex, str or object array or a wrongly typed scalar.
 // `None` defaults stand for the documented ones (shown by `text_signature`), so that every
 // argument arrives unconverted and a wrong type is reported under its name.
 #[pyfunction(
@@ -250,6 +255,10 @@ fn order_or_default(order: Option<&Bound<'_, PyAny>>) -> PyResult<usize> {
 }
 
 /// One dynamic ILC update `Q(u + gain·Hᵀe)` (paper, "Compensating Motor Dynamic").
+///
+/// Raises `TypeError` naming the argument for non-real arrays or wrongly typed scalars,
+/// `ValueError` for bad shapes, non-finite values, an unusable Q design (see
+/// `zero_phase_lowpass`) or a result that overflows float64.
 #[pyfunction(
     name = "ilc_update",
     signature = (u, e, h, gain=None, cutoff_hz=None, fs_hz=None, order=None),
