@@ -273,10 +273,19 @@ def update_args(draw: st.DrawFn) -> tuple[Any, Any, Any]:
     return u, np.asfortranarray(e), h
 
 
+@st.composite
+def update_scalars(draw: st.DrawFn) -> tuple[Any, Any, Any, Any]:
+    """(gain, cutoff_hz, fs_hz, order): half the time ordinary values, else anything."""
+    if draw(st.booleans()):
+        return draw(st.floats(0.1, 2)), draw(st.one_of(st.none(), st.floats(1, 40))), 100.0, draw(st.integers(1, 4))
+    return draw(gains), draw(st.one_of(st.none(), floats, st.floats(1, 40))), draw(st.one_of(st.none(), floats, st.just(100.0))), draw(orders)
+
+
 @SETTINGS
-@given(args=update_args(), gain=gains, cutoff=st.one_of(st.none(), floats, st.floats(1, 40)), fs=st.one_of(st.none(), floats, st.just(100.0)), order=orders)
-def test_ilc_update(args: tuple[Any, Any, Any], gain: Any, cutoff: Any, fs: Any, order: Any) -> None:
+@given(args=update_args(), scalars=update_scalars())
+def test_ilc_update(args: tuple[Any, Any, Any], scalars: tuple[Any, Any, Any, Any]) -> None:
     u, e, h = args
+    gain, cutoff, fs, order = scalars
     check("_core.ilc_update", _core.ilc_update, u, e, h, gain, cutoff, fs, order, names=["u", "e", "h", "gain", "cutoff_hz", "fs_hz", "order"], validate=lambda f: _finite_like(f, u))
 
 
