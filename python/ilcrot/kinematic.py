@@ -17,6 +17,14 @@ A gain that breaks the convergence condition ‖I − J*·L‖ < 1 (on the nomin
 run, or on the Jacobian estimated from the measurements during it) raises a
 :class:`ConvergenceWarning` and sets ``convergence_violated`` in the result (or raises
 :class:`ConvergenceError` with ``on_violation="raise"``); it is never run silently.
+
+Checkpoints (``--state DIR`` / ``--resume DIR``): ``run(K, state=store)`` saves, as each
+measurement round k completes, that round's joints, tips, errors and statistics, the update
+that led to it, and the sensor's state (``sensor.get_state()``, e.g. its noise generator) in a
+:class:`~ilcrot.state.StateStore`; ``run(K, state=store, resume=True)`` rebuilds the run from
+the saved rounds and continues. Everything after round k depends only on what is saved, so a
+resumed run gives the same result, bit for bit, as one never interrupted (except the wall
+time ``elapsed_s``).
 """
 
 from __future__ import annotations
@@ -33,6 +41,7 @@ from numpy.typing import ArrayLike, NDArray
 from ilcrot import _core
 from ilcrot.robot import IRISS_HOME, Robot
 from ilcrot.sensors import TipSensor
+from ilcrot.state import StateError, StateStore
 from ilcrot.trajectory import JointTable
 
 __all__ = [
@@ -341,8 +350,12 @@ class KinematicRun:
                 return k
         return None
 
-    def to_json(self) -> dict[str, Any]:
-        """The DESIGN.md kinematic JSON: ``{"rms_um": [...], "max_um": [...], ...}``."""
+    def to_json(self, *, timing: bool = True) -> dict[str, Any]:
+        """The DESIGN.md kinematic JSON: ``{"rms_um": [...], "max_um": [...], ...}``.
+
+        ``timing=False`` leaves out the wall time ``elapsed_s``, the one field that differs
+        between runs of the same seed (and between a resumed and an uninterrupted run).
+        """
         out: dict[str, Any] = {
             "rms_um": [round(v, 4) for v in self.rms_um],
             "max_um": [round(v, 4) for v in self.max_um],
@@ -360,7 +373,7 @@ class KinematicRun:
                 "convergence_violated": self.convergence_violated,
                 "violations": self.violations,
                 "scans": self.scans,
-                "elapsed_s": round(self.elapsed_s, 3),
+                **({"elapsed_s": round(self.elapsed_s, 3)} if timing else {}),
                 "reference_mm": self.reference_mm.tolist(),
                 "q_final": self.q[-1].tolist(),
             }
@@ -420,14 +433,108 @@ class KinematicILC:
         j = np.asarray(self.problem.robot.jacobian(q, method="analytic"))
         return np.ascontiguousarray(j[:, :, :3])
 
-    def _violation(self, message: str, violations: list[str]) -> None:
-        violations.append(message)
+    def _violation(self, message: str, violations: list[str], *, record: bool = True) -> None:
+        if record:
+            violations.append(message)
         if self.algorithm.on_violation == "raise":
             raise ConvergenceError(message)
         warnings.warn(message, ConvergenceWarning, stacklevel=3)
 
+    # -- checkpoints (--state / --resume) --------------------------------------------------
+    def _checkpoint(
+        self,
+        store: StateStore,
+        k: int,
+        reference: NDArray[np.float64],
+        q_hist: list[NDArray[np.float64]],
+        tips_hist: list[NDArray[np.float64]],
+        err_hist: list[NDArray[np.float64]],
+        contraction_hist: list[NDArray[np.float64]],
+        cond_hist: list[NDArray[np.float64]],
+        damp_hist: list[NDArray[np.float64]],
+        pairs_dq: list[NDArray[np.float64]],
+        pairs_res: list[NDArray[np.float64]],
+        pairs_ok: list[NDArray[np.bool_]],
+        rms: list[float],
+        mx: list[float],
+        true_rms: list[float],
+        true_max: list[float],
+        violations: list[str],
+    ) -> None:
+        """Save measurement round ``k``: what it measured, the update that led to it, and the
+        sensor's state after it (what round k + 1 needs that is not in rounds 0..k)."""
+        arrays: dict[str, Any] = {"q": q_hist[-1], "tips": tips_hist[-1], "err": err_hist[-1]}
+        if k == 0:
+            arrays["reference"] = reference
+        else:
+            arrays.update(
+                contraction=contraction_hist[-1], condition=cond_hist[-1], damping=damp_hist[-1],
+                pair_dq=pairs_dq[-1], pair_res=pairs_res[-1], pair_ok=pairs_ok[-1],
+            )
+        get_state = getattr(self.problem.sensor, "get_state", None)
+        meta = {
+            "rms_um": rms[-1],
+            "max_um": mx[-1],
+            "true_rms_um": true_rms[-1] if true_rms else None,
+            "true_max_um": true_max[-1] if true_max else None,
+            "violations": list(violations),
+            "sensor": get_state() if callable(get_state) else None,
+        }
+        store.save(k, arrays, meta)
+
+    def _restore(self, store: StateStore, k_max: int) -> dict[str, Any]:
+        """Rounds 0..min(last saved, K) from ``store``, checked against this grid, with the
+        sensor set to its state after the last of them."""
+        saved = store.iterations
+        if not saved:
+            raise StateError(f"{store.directory}: no saved iteration to resume from; start the run with state=... first")
+        last = min(saved[-1], k_max)
+        missing = [i for i in range(last + 1) if i not in saved]
+        if missing:
+            raise StateError(f"{store.directory}: iterations {missing} are missing before iteration {last}; the state is incomplete")
+        nd, nr = self.problem.grid.shape
+        out: dict[str, Any] = {name: [] for name in ("q", "tips", "err", "contraction", "condition", "damping",
+                                                      "pair_dq", "pair_res", "pair_ok", "rms_um", "max_um",
+                                                      "true_rms_um", "true_max_um")}
+        meta: dict[str, Any] = {}
+        for i in range(last + 1):
+            cp = store.load(i)
+            names = ("q", "tips", "err") + (("reference",) if i == 0 else ("contraction", "condition", "damping", "pair_dq", "pair_res", "pair_ok"))
+            absent = [n for n in names if n not in cp.arrays]
+            if absent:
+                raise StateError(f"{store.directory}: iteration {i} lacks {absent}; not a kinematic ILC state")
+            if cp.arrays["q"].shape != (nd, nr, 4):
+                raise StateError(
+                    f"{store.directory}: saved on a grid of {cp.arrays['q'].shape[:2]} (depths, rolls), this run's grid "
+                    f"is {(nd, nr)}; resume with the grid it was saved with"
+                )
+            for name in names:
+                if name == "reference":
+                    out["reference"] = cp.arrays["reference"]
+                else:
+                    out[name].append(cp.arrays[name])
+            meta = cp.meta
+            for name in ("rms_um", "max_um", "true_rms_um", "true_max_um"):
+                if meta.get(name) is not None:
+                    out[name].append(float(meta[name]))
+        out["violations"] = [str(v) for v in meta.get("violations", [])]
+        sensor_state = meta.get("sensor")
+        set_state = getattr(self.problem.sensor, "set_state", None)
+        if sensor_state is not None:
+            if not callable(set_state):
+                raise StateError(f"{store.directory}: saved with a sensor state, but this sensor has no set_state()")
+            set_state(sensor_state)
+        return out
+
     # -- the loop ---------------------------------------------------------------------------
-    def run(self, iterations: int = 4, *, progress: TextIO | None = None) -> KinematicRun:
+    def run(
+        self,
+        iterations: int = 4,
+        *,
+        progress: TextIO | None = None,
+        state: StateStore | None = None,
+        resume: bool = False,
+    ) -> KinematicRun:
         """Run ``iterations`` ILC updates (K), measuring before the first and after each.
 
         Parameters
@@ -436,6 +543,14 @@ class KinematicILC:
             Number of updates K ≥ 0; the run makes K + 1 measurement rounds.
         progress : file, optional
             Where to print one line per iteration (e.g. ``sys.stderr``).
+        state : StateStore, optional
+            Save each measurement round k = 0..K as it completes (atomically; see the module
+            docs). The sensor's ``get_state()`` is saved with it; a sensor without one is
+            taken to be stateless (real hardware).
+        resume : bool
+            Continue the run saved in ``state`` from its last saved round (or from round K if
+            more were saved) instead of starting afresh; the result is the one an
+            uninterrupted run would give. The sensor must be built as it was (same seed).
 
         Returns
         -------
@@ -447,8 +562,17 @@ class KinematicILC:
             With ``on_violation="raise"``, when the gain breaks the convergence condition.
         ValueError
             From the sensor (e.g. ``ScanRejected``) when a point cannot be measured.
+        StateError
+            ``resume`` with nothing saved, or saved rounds that are missing or do not fit this
+            grid.
         """
         k_max = _int("iterations", iterations, 0)
+        if state is not None and not isinstance(state, StateStore):
+            raise TypeError(f"state: expected an ilcrot.state.StateStore or None, got {type(state).__name__}")
+        if not isinstance(resume, bool):
+            raise TypeError(f"resume: expected a bool, got {resume!r}")
+        if resume and state is None:
+            raise ValueError("resume: needs state=StateStore(...) holding the run to continue")
         a, p = self.algorithm, self.problem
         t0 = time.perf_counter()
         grid = p.grid
@@ -464,17 +588,24 @@ class KinematicILC:
         j_nom = self._jacobians(flat_q)
         rho_nom = _core.convergence_contraction(j_nom, probe.gain)
         if (rho_nom >= 1.0).any():
-            self._violation(
+            self._violation(  # on resume it is already in the saved list: warn, don't repeat it
                 f"learning_gain={a.learning_gain}: ||I - J L|| = {rho_nom.max():.3g} >= 1 on the nominal "
                 f"model at {(rho_nom >= 1).sum()} of {m_corr} grid points; the update cannot converge "
                 "(choose learning_gain in (0, 1])",
                 violations,
+                record=not resume,
             )
 
-        reference = np.array([self._measure(q[i, 0], ref_avg) for i in range(nd)])
-        tips_hist, err_hist, q_hist = [], [], []
-        contraction_hist, cond_hist, damp_hist = [], [], []
-        rms, mx, true_rms, true_max = [], [], [], []
+        tips_hist: list[NDArray[np.float64]] = []
+        err_hist: list[NDArray[np.float64]] = []
+        q_hist: list[NDArray[np.float64]] = []
+        contraction_hist: list[NDArray[np.float64]] = []
+        cond_hist: list[NDArray[np.float64]] = []
+        damp_hist: list[NDArray[np.float64]] = []
+        rms: list[float] = []
+        mx: list[float] = []
+        true_rms: list[float] = []
+        true_max: list[float] = []
         pairs_dq: list[NDArray[np.float64]] = []
         pairs_res: list[NDArray[np.float64]] = []
         pairs_ok: list[NDArray[np.bool_]] = []
@@ -497,54 +628,81 @@ class KinematicILC:
         prev_tips: NDArray[np.float64] | None = None
         prev_q: NDArray[np.float64] | None = None
         prev_err_norm: NDArray[np.float64] | None = None
-        for k in range(k_max + 1):
-            tips = np.empty((nd, nr, 3))
-            tips[:, 0] = reference
-            for i in range(nd):
-                for j in range(1, nr):
-                    tips[i, j] = self._measure(q[i, j], a.scan_averages)
-            err = reference[:, None, :] - tips
-            err[:, 0] = 0.0
-            e_flat = err[:, 1:].reshape(-1, 3)
-            norms = np.linalg.norm(e_flat, axis=1)
-            rms.append(float(np.sqrt(np.mean(norms**2))) * 1e3)
-            mx.append(float(norms.max()) * 1e3)
-            if p.truth is not None and true_ref is not None:
-                tt = np.asarray(p.truth.tip(q[:, 1:].reshape(-1, 4))).reshape(nd, nr - 1, 3)
-                tn = np.linalg.norm(true_ref[:, None, :] - tt, axis=2)
-                true_rms.append(float(np.sqrt(np.mean(tn**2))) * 1e3)
-                true_max.append(float(tn.max()) * 1e3)
-            tips_hist.append(tips)
-            err_hist.append(err)
-            q_hist.append(q.copy())
-
-            flat_q = q[:, 1:].reshape(-1, 4)
-            # Secant pairs: how the tip really moved for the joints applied last time.
-            if prev_tips is not None and prev_q is not None:
-                dq = (flat_q - prev_q)[:, :3]
-                dr_meas = (tips[:, 1:].reshape(-1, 3) - prev_tips)
-                dr_nom = np.asarray(p.robot.tip(flat_q)) - np.asarray(p.robot.tip(prev_q))
-                # Steps driven by noise carry no information and a closed-loop bias (the noise in
-                # the error that commanded the step reappears in the measured motion): keep only
-                # steps whose predicted motion is well above the measurement noise.
-                informative = np.linalg.norm(dr_nom, axis=1) > 8.0 * noise_mm
-                pairs_dq.append(dq)
-                pairs_res.append(dr_meas - dr_nom)
-                pairs_ok.append(informative)
-                # Divergence seen in the data: errors well above the noise that grew.
-                if prev_err_norm is not None:
-                    big = prev_err_norm > 10.0 * noise_mm
-                    grew = big & (norms > 1.05 * prev_err_norm)
-                    if grew.sum() > 0.2 * max(1, big.sum()) and big.sum() > 0:
-                        self._violation(
-                            f"iteration {k}: the error grew at {int(grew.sum())} of {int(big.sum())} grid "
-                            f"points with errors above the noise; learning_gain={a.learning_gain} "
-                            "is too large for this plant",
-                            violations,
-                        )
+        k0 = 0
+        if resume and state is not None:
+            saved = self._restore(state, k_max)
+            reference = saved["reference"]
+            for name, hist in (("q", q_hist), ("tips", tips_hist), ("err", err_hist), ("contraction", contraction_hist),
+                               ("condition", cond_hist), ("damping", damp_hist), ("pair_dq", pairs_dq),
+                               ("pair_res", pairs_res), ("pair_ok", pairs_ok)):
+                hist.extend(saved[name])
+            for name, series in (("rms_um", rms), ("max_um", mx), ("true_rms_um", true_rms), ("true_max_um", true_max)):
+                series.extend(saved[name])
+            violations = saved["violations"]
+            k0 = len(q_hist) - 1
+            q = q_hist[-1].copy()
             if progress is not None:
-                print(f"kinematic ILC: iteration {k}: rms {rms[-1]:8.2f} um, max {mx[-1]:8.2f} um"
-                      + (f" (true rms {true_rms[-1]:.2f} um)" if true_rms else ""), file=progress)
+                print(f"kinematic ILC: resumed from {state.directory} after iteration {k0}", file=progress)
+        else:
+            reference = np.array([self._measure(q[i, 0], ref_avg) for i in range(nd)])
+        for k in range(k0, k_max + 1):
+            if resume and k == k0:
+                # Round k0 was measured before the stop: take it as saved and go on to its update.
+                tips, err = tips_hist[-1], err_hist[-1]
+                e_flat = err[:, 1:].reshape(-1, 3)
+                norms = np.linalg.norm(e_flat, axis=1)
+                flat_q = q[:, 1:].reshape(-1, 4)
+            else:
+                tips = np.empty((nd, nr, 3))
+                tips[:, 0] = reference
+                for i in range(nd):
+                    for j in range(1, nr):
+                        tips[i, j] = self._measure(q[i, j], a.scan_averages)
+                err = reference[:, None, :] - tips
+                err[:, 0] = 0.0
+                e_flat = err[:, 1:].reshape(-1, 3)
+                norms = np.linalg.norm(e_flat, axis=1)
+                rms.append(float(np.sqrt(np.mean(norms**2))) * 1e3)
+                mx.append(float(norms.max()) * 1e3)
+                if p.truth is not None and true_ref is not None:
+                    tt = np.asarray(p.truth.tip(q[:, 1:].reshape(-1, 4))).reshape(nd, nr - 1, 3)
+                    tn = np.linalg.norm(true_ref[:, None, :] - tt, axis=2)
+                    true_rms.append(float(np.sqrt(np.mean(tn**2))) * 1e3)
+                    true_max.append(float(tn.max()) * 1e3)
+                tips_hist.append(tips)
+                err_hist.append(err)
+                q_hist.append(q.copy())
+
+                flat_q = q[:, 1:].reshape(-1, 4)
+                # Secant pairs: how the tip really moved for the joints applied last time.
+                if prev_tips is not None and prev_q is not None:
+                    dq = (flat_q - prev_q)[:, :3]
+                    dr_meas = (tips[:, 1:].reshape(-1, 3) - prev_tips)
+                    dr_nom = np.asarray(p.robot.tip(flat_q)) - np.asarray(p.robot.tip(prev_q))
+                    # Steps driven by noise carry no information and a closed-loop bias (the noise in
+                    # the error that commanded the step reappears in the measured motion): keep only
+                    # steps whose predicted motion is well above the measurement noise.
+                    informative = np.linalg.norm(dr_nom, axis=1) > 8.0 * noise_mm
+                    pairs_dq.append(dq)
+                    pairs_res.append(dr_meas - dr_nom)
+                    pairs_ok.append(informative)
+                    # Divergence seen in the data: errors well above the noise that grew.
+                    if prev_err_norm is not None:
+                        big = prev_err_norm > 10.0 * noise_mm
+                        grew = big & (norms > 1.05 * prev_err_norm)
+                        if grew.sum() > 0.2 * max(1, big.sum()) and big.sum() > 0:
+                            self._violation(
+                                f"iteration {k}: the error grew at {int(grew.sum())} of {int(big.sum())} grid "
+                                f"points with errors above the noise; learning_gain={a.learning_gain} "
+                                "is too large for this plant",
+                                violations,
+                            )
+                if progress is not None:
+                    print(f"kinematic ILC: iteration {k}: rms {rms[-1]:8.2f} um, max {mx[-1]:8.2f} um"
+                          + (f" (true rms {true_rms[-1]:.2f} um)" if true_rms else ""), file=progress)
+                if state is not None:
+                    self._checkpoint(state, k, reference, q_hist, tips_hist, err_hist, contraction_hist, cond_hist,
+                                     damp_hist, pairs_dq, pairs_res, pairs_ok, rms, mx, true_rms, true_max, violations)
             if k == k_max:
                 break
 

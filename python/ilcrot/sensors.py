@@ -75,6 +75,27 @@ class ScanStats:
             "reasons": self.reasons[-20:],
         }
 
+    def get_state(self) -> dict[str, Any]:
+        """Every count, including all reasons (JSON-ready), for :meth:`set_state`."""
+        return {
+            "scans": self.scans,
+            "retries": self.retries,
+            "survey_scans": self.survey_scans,
+            "rejected": self.rejected,
+            "reasons": list(self.reasons),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore the counts saved by :meth:`get_state`."""
+        try:
+            self.scans = int(state["scans"])
+            self.retries = int(state["retries"])
+            self.survey_scans = int(state["survey_scans"])
+            self.rejected = int(state["rejected"])
+            self.reasons = [str(r) for r in state["reasons"]]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"state: expected the dict ScanStats.get_state returns ({exc!r})") from exc
+
 
 def _joints(q: ArrayLike) -> NDArray[np.float64]:
     arr = np.asarray(q)
@@ -146,6 +167,22 @@ class DirectSensor:
         self.stats.scans += 1
         tip = np.asarray(self.truth.tip(qq), dtype=np.float64)
         return tip + self._rng.normal(0.0, self.noise_um * 1e-3, 3)
+
+    def get_state(self) -> dict[str, Any]:
+        """What continuing bit-identically needs (JSON-ready): the noise generator's state
+        and the counts. ``set_state(get_state())`` on a sensor built with the same arguments
+        makes its next measurements those this one would make."""
+        return {"kind": "direct", "rng": self._rng.bit_generator.state, "stats": self.stats.get_state()}
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` saved (ValueError if it is not a DirectSensor's)."""
+        if not isinstance(state, dict) or state.get("kind") != "direct":
+            raise ValueError("state: expected the dict DirectSensor.get_state returns")
+        try:
+            self._rng.bit_generator.state = state["rng"]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"state: the noise generator's state does not fit this sensor ({exc!r})") from exc
+        self.stats.set_state(state.get("stats", {}))
 
     def __repr__(self) -> str:
         return f"DirectSensor(noise_um={self.noise_um}, scans={self.stats.scans})"
@@ -408,6 +445,41 @@ class SimulatedOct:
             f"q={np.round(qq, 6).tolist()}: no trustworthy tip after {self.max_retries + 1} scans "
             f"(last: {reason}); check the scan field and the tool"
         )
+
+    def get_state(self) -> dict[str, Any]:
+        """What continuing bit-identically needs (JSON-ready): the scan counts (every scan's
+        noise is seeded by ``[seed, scan number]``), the tool positions seen so far (they place
+        the next scan fields) and the registration estimate in use. ``set_state(get_state())``
+        on a sensor built with the same arguments makes its next scans those this one would."""
+        return {
+            "kind": "simulated_oct",
+            "seed": self._seed,
+            "stats": self.stats.get_state(),
+            "seen_q": [q.tolist() for q in self._seen_q],
+            "seen_offset": [o.tolist() for o in self._seen_offset],
+            "r_est": self._r_est.tolist(),
+            "t_est": self._t_est.tolist(),
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` saved (ValueError if it is another sensor's or
+        another seed's)."""
+        if not isinstance(state, dict) or state.get("kind") != "simulated_oct":
+            raise ValueError("state: expected the dict SimulatedOct.get_state returns")
+        if state.get("seed") != self._seed:
+            raise ValueError(f"state: saved by a SimulatedOct of seed {state.get('seed')!r}, this one has seed {self._seed}")
+        try:
+            seen_q = [np.asarray(q, dtype=np.float64).reshape(4) for q in state["seen_q"]]
+            seen_off = [np.asarray(o, dtype=np.float64).reshape(3) for o in state["seen_offset"]]
+            r_est = np.asarray(state["r_est"], dtype=np.float64).reshape(3, 3)
+            t_est = np.asarray(state["t_est"], dtype=np.float64).reshape(3)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"state: expected the dict SimulatedOct.get_state returns ({exc!r})") from exc
+        if len(seen_q) != len(seen_off):
+            raise ValueError("state: seen_q and seen_offset differ in length")
+        self.stats.set_state(state.get("stats", {}))
+        self._seen_q, self._seen_offset = seen_q, seen_off
+        self._r_est, self._t_est = r_est, t_est
 
     def __repr__(self) -> str:
         field_mm = self.voxel_um * (np.asarray(self.shape) - 1) / 1000.0

@@ -116,7 +116,8 @@ class StateStore:
         if _canonical(manifest.get("config", {})) != _canonical(self.config):
             key = _first_difference(manifest.get("config", {}), self.config)
             raise StateError(
-                f"{self.directory}: saved under a different configuration (first difference at {key!r}); "
+                f"{self.directory}: saved under a different configuration (first difference at {key!r}: saved "
+                f"{_lookup(manifest.get('config', {}), key)!r}, given {_lookup(self.config, key)!r}); "
                 "resume with the configuration it was saved with, or use a new directory"
             )
         self._iterations = {int(k): v for k, v in manifest.get("iterations", {}).items()}
@@ -213,3 +214,11 @@ def _first_difference(a: Any, b: Any, prefix: str = "") -> str:
             if key not in a or key not in b or a[key] != b[key]:
                 return _first_difference(a.get(key), b.get(key), f"{prefix}.{key}" if prefix else key)
     return prefix or "<root>"
+
+
+def _lookup(config: Any, key: str) -> Any:
+    """The value at a dotted ``key`` of :func:`_first_difference` (None where absent)."""
+    value = config
+    for part in key.split("."):
+        value = value.get(part) if isinstance(value, dict) else None
+    return value

@@ -1,4 +1,13 @@
-"""``ilcrot kinematic``: the kinematic ILC on the simulated IRISS, with OCT (or direct) tips."""
+"""``ilcrot kinematic``: the kinematic ILC on the simulated IRISS, with OCT (or direct) tips.
+
+``--state DIR`` saves every measurement round as it completes (atomically: a kill at any
+instant leaves the last complete round intact); ``--resume DIR`` continues the run saved there,
+and keeps saving to it. The options that define the run (everything but ``--iterations`` and
+``--json``) are stored with it and must match on resume: a difference is refused, naming the
+option. A resumed run writes the same JSON bytes as one never interrupted; to make that hold,
+the JSON of a run with ``--state`` or ``--resume`` leaves out the wall time ``elapsed_s``
+(printed on stderr instead).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +15,7 @@ import argparse
 import json
 import sys
 import warnings
+from pathlib import Path
 from typing import Any
 
 HELP = "kinematic ILC on the simulation: hold the tip still while the needle rolls"
@@ -25,18 +35,63 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--random-robot", action="store_true", help="true robot drawn by IrissErrors.random(seed) instead of the default one")
     parser.add_argument("--error-scale", type=float, default=1.0, help="scale of IrissErrors.random (default 1)")
     parser.add_argument("--nominal-tip-distance-mm", type=float, default=None, help="tip distance of the nominal model (a wrong model; default: the true one)")
+    parser.add_argument("--depth-max-mm", type=float, default=2.0, help="deepest insertion of the grid beyond home (mm, default 2)")
+    parser.add_argument("--depth-step-mm", type=float, default=0.5, help="depth step of the grid (mm, default 0.5)")
+    parser.add_argument("--roll-max-deg", type=float, default=200.0, help="largest roll of the grid (deg, default 200)")
+    parser.add_argument("--roll-step-deg", type=float, default=10.0, help="roll step of the grid (deg, default 10)")
+    persist = parser.add_mutually_exclusive_group()
+    persist.add_argument("--state", metavar="DIR", help="save each iteration here as it completes (a new or empty directory)")
+    persist.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR (same options; --iterations may grow) and keep saving there")
+
+
+# The options that define a run: stored with --state, compared on --resume (named as on the
+# command line, so a refusal names the option to fix).
+_RUN_OPTIONS = ("seed", "measure", "gain", "jacobian", "learn_jacobian", "averages", "noise_um", "random_robot",
+                "error_scale", "nominal_tip_distance_mm", "depth_max_mm", "depth_step_mm", "roll_max_deg", "roll_step_deg")
+
+
+def run_config(args: argparse.Namespace) -> dict[str, Any]:
+    """The options of ``args`` that define the run, keyed ``--option``, JSON-ready."""
+    return {"--" + name.replace("_", "-"): getattr(args, name) for name in _RUN_OPTIONS}
+
+
+def _open_state(args: argparse.Namespace) -> Any:
+    from ilcrot.state import StateError, StateStore
+
+    directory = args.resume if args.resume is not None else args.state
+    if directory is None:
+        return None
+    if args.resume is not None and not (Path(directory) / "manifest.json").is_file():
+        raise StateError(f"--resume {directory}: no saved run there (no manifest.json); start one with --state {directory}")
+    try:
+        store = StateStore(directory, kind="kinematic", config=run_config(args))
+    except StateError as exc:
+        raise StateError(f"{'--resume' if args.resume is not None else '--state'} {exc}") from exc
+    if args.resume is not None and not store.iterations:
+        raise StateError(f"--resume {directory}: the run saved there stopped before its first iteration; start it again with --state")
+    if args.state is not None and store.iterations:
+        raise StateError(
+            f"--state {directory}: already holds a run saved up to iteration {store.iterations[-1]}; "
+            f"continue it with --resume {directory}, or choose a new directory"
+        )
+    return store
 
 
 def run(args: argparse.Namespace) -> int:
     """Run the loop; JSON to --json or stdout, progress on stderr."""
     import ilcrot
-    from ilcrot.kinematic import ConvergenceWarning, KinematicAlgorithm, KinematicILC, KinematicProblem
+    from ilcrot.kinematic import ConvergenceWarning, KinematicAlgorithm, KinematicGrid, KinematicILC, KinematicProblem
     from ilcrot.sensors import DirectSensor, SimulatedOct
 
     if args.iterations < 0:
         raise ValueError(f"--iterations: expected an int >= 0, got {args.iterations}")
     if args.averages < 1:
         raise ValueError(f"--averages: expected an int >= 1, got {args.averages}")
+    try:
+        grid = KinematicGrid.from_ranges(args.depth_max_mm, args.depth_step_mm, args.roll_max_deg, args.roll_step_deg)
+    except ValueError as exc:
+        raise ValueError(f"grid options (--depth-max-mm, --depth-step-mm, --roll-max-deg, --roll-step-deg): {exc}") from exc
+    store = _open_state(args)
     errors = ilcrot.IrissErrors.random(args.seed, args.error_scale) if args.random_robot else ilcrot.IrissErrors.default()
     truth = ilcrot.Robot.iriss(errors)
     nominal = ilcrot.Robot.iriss() if args.nominal_tip_distance_mm is None else ilcrot.Robot.iriss(tip_distance_mm=args.nominal_tip_distance_mm)
@@ -47,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         sensor = DirectSensor(truth, noise_um=args.noise_um, seed=args.seed)
         noise_um = max(args.noise_um, 0.5)
-    problem = KinematicProblem(nominal, sensor, truth=truth)
+    problem = KinematicProblem(nominal, sensor, grid=grid, truth=truth)
     algorithm = KinematicAlgorithm(
         learning_gain=args.gain,
         jacobian=args.jacobian,
@@ -60,8 +115,10 @@ def run(args: argparse.Namespace) -> int:
     with warnings.catch_warnings():
         warnings.simplefilter("always", ConvergenceWarning)
         warnings.showwarning = lambda msg, cat, *a, **k: print(f"warning: {msg}", file=sys.stderr)
-        result = KinematicILC(problem, algorithm).run(args.iterations, progress=sys.stderr)
-    out = result.to_json()
+        result = KinematicILC(problem, algorithm).run(
+            args.iterations, progress=sys.stderr, state=store, resume=args.resume is not None
+        )
+    out = result.to_json(timing=store is None)
     out.update({"seed": args.seed, "measure": args.measure, "learning_gain": args.gain, "learn_jacobian": args.learn_jacobian})
     text = json.dumps(out, indent=1)
     if args.json in (None, "-"):
