@@ -41,7 +41,8 @@ from numpy.typing import ArrayLike, NDArray
 from ilcrot import _core
 from ilcrot.robot import IRISS_HOME, Robot
 from ilcrot.sensors import TipSensor
-from ilcrot.state import StateError, StateStore
+from ilcrot.kinematic_state import RunHistory, load_rounds, save_round
+from ilcrot.state import StateStore
 from ilcrot.trajectory import JointTable
 
 __all__ = [
@@ -440,92 +441,6 @@ class KinematicILC:
             raise ConvergenceError(message)
         warnings.warn(message, ConvergenceWarning, stacklevel=3)
 
-    # -- checkpoints (--state / --resume) --------------------------------------------------
-    def _checkpoint(
-        self,
-        store: StateStore,
-        k: int,
-        reference: NDArray[np.float64],
-        q_hist: list[NDArray[np.float64]],
-        tips_hist: list[NDArray[np.float64]],
-        err_hist: list[NDArray[np.float64]],
-        contraction_hist: list[NDArray[np.float64]],
-        cond_hist: list[NDArray[np.float64]],
-        damp_hist: list[NDArray[np.float64]],
-        pairs_dq: list[NDArray[np.float64]],
-        pairs_res: list[NDArray[np.float64]],
-        pairs_ok: list[NDArray[np.bool_]],
-        rms: list[float],
-        mx: list[float],
-        true_rms: list[float],
-        true_max: list[float],
-        violations: list[str],
-    ) -> None:
-        """Save measurement round ``k``: what it measured, the update that led to it, and the
-        sensor's state after it (what round k + 1 needs that is not in rounds 0..k)."""
-        arrays: dict[str, Any] = {"q": q_hist[-1], "tips": tips_hist[-1], "err": err_hist[-1]}
-        if k == 0:
-            arrays["reference"] = reference
-        else:
-            arrays.update(
-                contraction=contraction_hist[-1], condition=cond_hist[-1], damping=damp_hist[-1],
-                pair_dq=pairs_dq[-1], pair_res=pairs_res[-1], pair_ok=pairs_ok[-1],
-            )
-        get_state = getattr(self.problem.sensor, "get_state", None)
-        meta = {
-            "rms_um": rms[-1],
-            "max_um": mx[-1],
-            "true_rms_um": true_rms[-1] if true_rms else None,
-            "true_max_um": true_max[-1] if true_max else None,
-            "violations": list(violations),
-            "sensor": get_state() if callable(get_state) else None,
-        }
-        store.save(k, arrays, meta)
-
-    def _restore(self, store: StateStore, k_max: int) -> dict[str, Any]:
-        """Rounds 0..min(last saved, K) from ``store``, checked against this grid, with the
-        sensor set to its state after the last of them."""
-        saved = store.iterations
-        if not saved:
-            raise StateError(f"{store.directory}: no saved iteration to resume from; start the run with state=... first")
-        last = min(saved[-1], k_max)
-        missing = [i for i in range(last + 1) if i not in saved]
-        if missing:
-            raise StateError(f"{store.directory}: iterations {missing} are missing before iteration {last}; the state is incomplete")
-        nd, nr = self.problem.grid.shape
-        out: dict[str, Any] = {name: [] for name in ("q", "tips", "err", "contraction", "condition", "damping",
-                                                      "pair_dq", "pair_res", "pair_ok", "rms_um", "max_um",
-                                                      "true_rms_um", "true_max_um")}
-        meta: dict[str, Any] = {}
-        for i in range(last + 1):
-            cp = store.load(i)
-            names = ("q", "tips", "err") + (("reference",) if i == 0 else ("contraction", "condition", "damping", "pair_dq", "pair_res", "pair_ok"))
-            absent = [n for n in names if n not in cp.arrays]
-            if absent:
-                raise StateError(f"{store.directory}: iteration {i} lacks {absent}; not a kinematic ILC state")
-            if cp.arrays["q"].shape != (nd, nr, 4):
-                raise StateError(
-                    f"{store.directory}: saved on a grid of {cp.arrays['q'].shape[:2]} (depths, rolls), this run's grid "
-                    f"is {(nd, nr)}; resume with the grid it was saved with"
-                )
-            for name in names:
-                if name == "reference":
-                    out["reference"] = cp.arrays["reference"]
-                else:
-                    out[name].append(cp.arrays[name])
-            meta = cp.meta
-            for name in ("rms_um", "max_um", "true_rms_um", "true_max_um"):
-                if meta.get(name) is not None:
-                    out[name].append(float(meta[name]))
-        out["violations"] = [str(v) for v in meta.get("violations", [])]
-        sensor_state = meta.get("sensor")
-        set_state = getattr(self.problem.sensor, "set_state", None)
-        if sensor_state is not None:
-            if not callable(set_state):
-                raise StateError(f"{store.directory}: saved with a sensor state, but this sensor has no set_state()")
-            set_state(sensor_state)
-        return out
-
     # -- the loop ---------------------------------------------------------------------------
     def run(
         self,
@@ -580,7 +495,8 @@ class KinematicILC:
         q = grid.joints(p.home)
         m_corr = nd * (nr - 1)  # points that are corrected (all but the reference roll)
         ref_avg = a.reference_averages if a.reference_averages is not None else 2 * a.scan_averages
-        violations: list[str] = []
+        h = load_rounds(state, k_max, (nd, nr), p.sensor) if resume and state is not None else RunHistory()
+        violations = h.violations
 
         # The convergence condition on the nominal model, before anything runs.
         flat_q = q[:, 1:].reshape(-1, 4)
@@ -596,19 +512,10 @@ class KinematicILC:
                 record=not resume,
             )
 
-        tips_hist: list[NDArray[np.float64]] = []
-        err_hist: list[NDArray[np.float64]] = []
-        q_hist: list[NDArray[np.float64]] = []
-        contraction_hist: list[NDArray[np.float64]] = []
-        cond_hist: list[NDArray[np.float64]] = []
-        damp_hist: list[NDArray[np.float64]] = []
-        rms: list[float] = []
-        mx: list[float] = []
-        true_rms: list[float] = []
-        true_max: list[float] = []
-        pairs_dq: list[NDArray[np.float64]] = []
-        pairs_res: list[NDArray[np.float64]] = []
-        pairs_ok: list[NDArray[np.bool_]] = []
+        tips_hist, err_hist, q_hist = h.tips, h.err, h.q
+        contraction_hist, cond_hist, damp_hist = h.contraction, h.condition, h.damping
+        rms, mx, true_rms, true_max = h.rms_um, h.max_um, h.true_rms_um, h.true_max_um
+        pairs_dq, pairs_res, pairs_ok = h.pair_dq, h.pair_res, h.pair_ok
         true_ref = None if p.truth is None else np.asarray(p.truth.tip(q[:, 0]))
         scale = np.linalg.norm(j_nom.mean(axis=0), axis=0)
         noise_mm = a.noise_um * 1e-3
@@ -629,22 +536,15 @@ class KinematicILC:
         prev_q: NDArray[np.float64] | None = None
         prev_err_norm: NDArray[np.float64] | None = None
         k0 = 0
-        if resume and state is not None:
-            saved = self._restore(state, k_max)
-            reference = saved["reference"]
-            for name, hist in (("q", q_hist), ("tips", tips_hist), ("err", err_hist), ("contraction", contraction_hist),
-                               ("condition", cond_hist), ("damping", damp_hist), ("pair_dq", pairs_dq),
-                               ("pair_res", pairs_res), ("pair_ok", pairs_ok)):
-                hist.extend(saved[name])
-            for name, series in (("rms_um", rms), ("max_um", mx), ("true_rms_um", true_rms), ("true_max_um", true_max)):
-                series.extend(saved[name])
-            violations = saved["violations"]
+        if resume and state is not None and h.reference is not None:
+            reference = h.reference
             k0 = len(q_hist) - 1
             q = q_hist[-1].copy()
             if progress is not None:
                 print(f"kinematic ILC: resumed from {state.directory} after iteration {k0}", file=progress)
         else:
             reference = np.array([self._measure(q[i, 0], ref_avg) for i in range(nd)])
+            h.reference = reference
         for k in range(k0, k_max + 1):
             if resume and k == k0:
                 # Round k0 was measured before the stop: take it as saved and go on to its update.
@@ -701,8 +601,7 @@ class KinematicILC:
                     print(f"kinematic ILC: iteration {k}: rms {rms[-1]:8.2f} um, max {mx[-1]:8.2f} um"
                           + (f" (true rms {true_rms[-1]:.2f} um)" if true_rms else ""), file=progress)
                 if state is not None:
-                    self._checkpoint(state, k, reference, q_hist, tips_hist, err_hist, contraction_hist, cond_hist,
-                                     damp_hist, pairs_dq, pairs_res, pairs_ok, rms, mx, true_rms, true_max, violations)
+                    save_round(state, k, h, p.sensor)
             if k == k_max:
                 break
 
