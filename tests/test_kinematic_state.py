@@ -56,6 +56,20 @@ def test_resuming_a_stopped_run_gives_the_uninterrupted_json_bytes(tmp_path: Pat
     assert _saved_iterations(tmp_path / "s") == list(range(7))
 
 
+@pytest.mark.parametrize("options", [["--gain", "2.5"], ["--learn-jacobian", "--gain", "0.7", "--averages", "2"]])
+def test_violations_and_the_learned_jacobian_resume_to_the_same_bytes(tmp_path: Path, options: list[str]) -> None:
+    # --gain 2.5 breaks ||I - J L|| < 1 before the run and makes the error grow during it: the
+    # resumed run must neither lose nor repeat those violations.
+    common = [*SMALL, *options, "--seed", "9"]
+    assert _cli(*common, "--iterations", "5", "--state", str(tmp_path / "full"), "--json", str(tmp_path / "full.json")) == 0
+    assert _cli(*common, "--iterations", "2", "--state", str(tmp_path / "s"), "--json", str(tmp_path / "part.json")) == 0
+    assert _cli(*common, "--iterations", "5", "--resume", str(tmp_path / "s"), "--json", str(tmp_path / "resumed.json")) == 0
+    assert (tmp_path / "resumed.json").read_bytes() == (tmp_path / "full.json").read_bytes()
+    full = json.loads((tmp_path / "full.json").read_text())
+    if "2.5" in options:
+        assert full["convergence_violated"] and len(full["violations"]) >= 2
+
+
 def test_the_state_json_is_the_plain_json_without_the_wall_time(tmp_path: Path) -> None:
     assert _cli(*SMALL, "--iterations", "3", "--json", str(tmp_path / "plain.json")) == 0
     assert _cli(*SMALL, "--iterations", "3", "--state", str(tmp_path / "s"), "--json", str(tmp_path / "state.json")) == 0
@@ -221,6 +235,8 @@ def test_direct_sensor_state_continues_the_same_draws() -> None:
     b.set_state(saved)
     assert all(b.measure(q).tobytes() == e.tobytes() for e in expected)
     assert b.stats.scans == a.stats.scans
+    with pytest.raises(ValueError, match="seed"):
+        DirectSensor(truth, seed=5).set_state(saved)
     with pytest.raises(ValueError, match="state"):
         b.set_state({"kind": "simulated_oct"})
     with pytest.raises(ValueError, match="state"):

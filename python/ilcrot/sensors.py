@@ -159,6 +159,7 @@ class DirectSensor:
         self.truth = _check_robot("truth", truth)
         self.noise_um = _nonneg("noise_um", noise_um)
         self._rng = np.random.default_rng(seed)
+        self._seed = int(seed) if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None
         self.stats = ScanStats()
 
     def measure(self, q: ArrayLike) -> NDArray[np.float64]:
@@ -172,12 +173,15 @@ class DirectSensor:
         """What continuing bit-identically needs (JSON-ready): the noise generator's state
         and the counts. ``set_state(get_state())`` on a sensor built with the same arguments
         makes its next measurements those this one would make."""
-        return {"kind": "direct", "rng": self._rng.bit_generator.state, "stats": self.stats.get_state()}
+        return {"kind": "direct", "seed": self._seed, "rng": self._rng.bit_generator.state, "stats": self.stats.get_state()}
 
     def set_state(self, state: dict[str, Any]) -> None:
         """Restore what :meth:`get_state` saved (ValueError if it is not a DirectSensor's)."""
         if not isinstance(state, dict) or state.get("kind") != "direct":
             raise ValueError("state: expected the dict DirectSensor.get_state returns")
+        saved_seed = state.get("seed")
+        if saved_seed is not None and self._seed is not None and saved_seed != self._seed:
+            raise ValueError(f"state: saved by a DirectSensor of seed {saved_seed!r}, this one has seed {self._seed}")
         try:
             self._rng.bit_generator.state = state["rng"]
         except (KeyError, TypeError, ValueError) as exc:
