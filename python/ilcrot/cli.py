@@ -24,6 +24,7 @@ COMMANDS: dict[str, str] = {
     "dynamic": "dynamic",
     "kinematic": "kinematic",
     "scenario": "scenario",
+    "sweep": "sweep",
     "tip": "tip",
 }
 

@@ -4,8 +4,9 @@ A sweep runs ``task(seed) -> {column: value}`` for every seed and returns the ro
 seed, whatever finished first, so a local run and a cluster run of the same seeds give the
 same table byte for byte (the task must be deterministic in its seed, as every ilcrot
 simulation is). Locally it uses a process pool (``workers`` processes, default: the CPU
-count); with ``scheduler="tcp://host:8786"`` it submits to a ``dask.distributed`` scheduler
-(the optional extra ``pip install "ilcrot[dask]"``).
+count), started with ``spawn`` so that a task using ilcrot's threaded core is safe after the
+parent has used it too; with ``scheduler="tcp://host:8786"`` it submits to a
+``dask.distributed`` scheduler (the optional extra ``pip install "ilcrot[dask]"``).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import multiprocessing
 import numbers
 import os
 import sys
@@ -97,7 +99,10 @@ def run_sweep(
             results[s] = _check_row(s, task(s))
             _progress(len(results), len(seeds), progress)
     else:
-        with ProcessPoolExecutor(max_workers=workers or os.cpu_count()) as pool:
+        # "spawn", not fork: a forked child inherits the parent's rayon and BLAS thread pools
+        # without their threads, and deadlocks on its first parallel call.
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=context) as pool:
             pending = {pool.submit(task, s): s for s in seeds}
             for future in as_completed(pending):
                 s = pending[future]
