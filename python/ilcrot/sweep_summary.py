@@ -20,6 +20,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.ticker import MaxNLocator  # noqa: E402
 
 __all__ = ["sweep_summary", "summary_figure", "summary_text"]
 
@@ -104,6 +105,7 @@ def _iterations_bar(ax: Any, it: np.ndarray, title: str, colour: str) -> None:
     ax.set_xlabel("iterations")
     ax.set_ylabel("draws")
     ax.set_title(title, fontsize=10)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
     ax.margins(y=0.15)
 
 
@@ -122,7 +124,7 @@ def summary_figure(rows: Sequence[Mapping[str, Any]], path: str | Path | None = 
     ax.set_xlabel("tip error over the roll grid [µm]")
     ax.set_ylabel("fraction of draws")
     ax.set_title("kinematic ILC: tip error before and after", fontsize=10)
-    ax.legend(fontsize=7, loc="center right")
+    ax.legend(fontsize=7, loc="upper center")
     _iterations_bar(axes[0, 1], _column(rows, "kin_iterations_to_25um"), "kinematic ILC: iterations to RMS ≤ 25 µm", "C0")
     ax = axes[1, 0]
     for j, colour in zip(("q1", "q2", "q4"), ("C0", "C1", "C3")):
@@ -134,7 +136,7 @@ def summary_figure(rows: Sequence[Mapping[str, Any]], path: str | Path | None = 
     ax.set_xlabel("max tracking error [deg]")
     ax.set_ylabel("fraction of draws")
     ax.set_title("dynamic ILC: max joint error before and after", fontsize=10)
-    ax.legend(fontsize=7, ncol=2, loc="lower right")
+    ax.legend(fontsize=7, loc="center", bbox_to_anchor=(0.72, 0.5))
     _iterations_bar(axes[1, 1], _column(rows, "dyn_iterations_to_paper"),
                     "dynamic ILC: iterations to q4 ≤ 1°, q1, q2 ≤ 0.1°", "C3")
     fig.suptitle(f"ilcrot sweep: {len(rows)} draws (robot errors, noise, servos)", fontsize=11)
