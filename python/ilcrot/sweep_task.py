@@ -74,7 +74,7 @@ def draw_scenario(base: dict[str, Any], seed: int, *, servo_spread: float = 0.0)
     if servo_spread > 0.0:
         rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x5E7]))
         factors = rng.uniform(1.0 - servo_spread, 1.0 + servo_spread, size=(4, 2))
-        changed = {
+        changed: dict[str, Any] = {
             name: dataclasses.replace(p, delay_s=float(p.delay_s * f[0]), natural_freq_hz=float(p.natural_freq_hz * f[1]))
             for name, p, f in zip(_JOINTS, servo.params(), factors)
         }
