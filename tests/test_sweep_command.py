@@ -143,3 +143,19 @@ def test_200_draws_on_a_local_cluster_give_the_same_table_as_the_local_run() -> 
         remote = run_sweep(task, seeds, scheduler=cluster.scheduler_address, progress=False)
     assert len(local) == 200
     assert table_text(remote) == table_text(local)
+
+
+def test_the_cli_on_a_scheduler_writes_the_same_table_as_locally(tmp_path: Path, config: Path) -> None:
+    distributed = pytest.importorskip("distributed")
+    common = ["sweep", "--draws", "4", "--config", str(config), "--quiet"]
+    assert main([*common, "--workers", "1", "--out", str(tmp_path / "local")]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert main([*common, "--scheduler", cluster.scheduler_address, "--out", str(tmp_path / "dask")]) == 0
+    assert (tmp_path / "dask" / "sweep.csv").read_text() == (tmp_path / "local" / "sweep.csv").read_text()
+    assert (tmp_path / "dask" / "sweep_summary.png").exists()
+
+
+def test_workers_and_scheduler_together_are_an_error(tmp_path: Path) -> None:
+    res = subprocess.run([sys.executable, "-m", "ilcrot", "sweep", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1",
+                          "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "--workers" in res.stderr

@@ -16,6 +16,7 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 HELP = "Monte Carlo over scenario draws (robot errors, noise, servos): a table and a summary figure"
 
@@ -55,12 +56,21 @@ def _check(args: argparse.Namespace) -> None:
             raise ValueError(f"--{name.replace('_', '-')}: expected a non-negative number of iterations, got {v}")
 
 
+def _finite(value: Any) -> Any:
+    """``value`` with NaN (a statistic over no draws) as None, so the JSON is standard."""
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    return value
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the sweep, write the table and the figure, print the summary on stderr."""
     from ilcrot.scenario import default_scenario, load_scenario
     from ilcrot.sweep import run_sweep, write_table
     from ilcrot.sweep_summary import summary_figure, summary_text, sweep_summary
-    from ilcrot.sweep_task import draw
+    from ilcrot.sweep_task import draw, draw_scenario
 
     _check(args)
     scenario = load_scenario(args.config) if args.config else default_scenario()
@@ -68,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         draw, base=scenario.as_dict(), measure=args.measure, servo_spread=args.servo_spread,
         kinematic_iterations=args.kinematic_iterations, dynamic_iterations=args.dynamic_iterations,
     )
-    draw(args.seed0, **task.keywords)  # fail here, with the reason, rather than in every worker
+    draw_scenario(task.keywords["base"], args.seed0, servo_spread=args.servo_spread)  # fail here, not in every worker
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -84,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"ilcrot sweep: {summary_text(summary)}", file=sys.stderr)
     print(f"ilcrot sweep: {args.draws} draws {where} in {elapsed:.1f} s; wrote {table} and {figure}", file=sys.stderr)
     if args.json:
-        text = json.dumps(summary, indent=2, allow_nan=True)
+        text = json.dumps(_finite(summary), indent=2, allow_nan=False)
         if args.json == "-":
             print(text)
         else:
