@@ -159,3 +159,23 @@ def test_workers_and_scheduler_together_are_an_error(tmp_path: Path) -> None:
     res = subprocess.run([sys.executable, "-m", "ilcrot", "sweep", "--workers", "2", "--scheduler", "tcp://127.0.0.1:1",
                           "--out", str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert res.returncode == 2 and "--workers" in res.stderr
+
+
+def test_the_summary_reads_a_table_file_as_well_as_the_rows(tmp_path: Path) -> None:
+    from ilcrot.sweep import write_table
+    from ilcrot.sweep_summary import summary_figure, sweep_summary
+
+    rows = run_sweep(functools.partial(draw, base=SMALL), [0, 1, 2], workers=1, progress=False)
+    back = read_table(write_table(rows, tmp_path / "t.csv"))
+    assert sweep_summary(back) == sweep_summary(rows)
+    summary_figure(back, tmp_path / "s.png")
+    assert (tmp_path / "s.png").stat().st_size > 20_000
+
+
+def test_the_summary_names_a_missing_column() -> None:
+    from ilcrot.sweep_summary import summary_figure, sweep_summary
+
+    with pytest.raises(ValueError, match="kin_start_peak_um"):
+        sweep_summary([{"seed": 0}])
+    with pytest.raises(ValueError, match="at least one row"):
+        summary_figure([])
