@@ -42,7 +42,7 @@ from ilcrot.sensors import DirectSensor, SimulatedOct, default_oct_from_robot
 from ilcrot.servo import SimulatedServo
 from ilcrot.trajectory import joint_trajectory
 
-__all__ = ["DemoResult", "run_demo"]
+__all__ = ["DemoResult", "fast_trajectory", "register_scanner", "run_demo"]
 
 _FIGURES = (
     ("fig5_tip_paths.png", "Fig. 5 — tip path during the roll before and after the kinematic ILC, 5 repetitions"),
@@ -76,8 +76,11 @@ class _Stages:
             print(f"ilcrot demo [{bar}] {self.k}/{self.total} {what} (t = {elapsed:.0f} s)", file=self.stream, flush=True)
 
 
-def _registration(sensor: Any, nominal: Robot, home: NDArray[np.float64], scenario: Scenario) -> dict[str, Any]:
-    """Fit the OCT-to-robot registration from tips measured at commanded poses."""
+def register_scanner(sensor: Any, nominal: Robot, home: NDArray[np.float64], scenario: Scenario) -> dict[str, Any]:
+    """Fit the OCT-to-robot registration from tips measured at commanded poses around ``home``
+    (``scenario.oct.registration_points`` of them, ``registration_spread_mm`` apart), install
+    it in ``sensor`` (a :class:`ilcrot.SimulatedOct`) and return its residual and, the
+    simulation knowing the truth, its error before and after."""
     n = scenario.oct.registration_points
     spread_mm = scenario.oct.registration_spread_mm
     reach_mm = float(np.linalg.norm(nominal.tip(home)))
@@ -128,7 +131,9 @@ def _repeatability_um(paths: list[NDArray[np.float64]]) -> float:
     return float(np.sqrt(np.mean(np.sum(np.var(stack, axis=0, ddof=1), axis=1))))
 
 
-def _fast_trajectory(run: KinematicRun, scenario: Scenario) -> NDArray[np.float64]:
+def fast_trajectory(run: KinematicRun, scenario: Scenario) -> NDArray[np.float64]:
+    """The fast trajectory q*(t) (4, n) from a run's learned table and the scenario's
+    trajectory section, with ``rest_s`` of rest at both ends."""
     tr = scenario.trajectory
     q = joint_trajectory(
         run.table(),
@@ -192,7 +197,7 @@ def run_demo(
             truth, nominal, seed=sc.seed, shape=sc.oct.shape, voxel_um=sc.oct.voxel_um, radius_um=sc.oct.radius_um,
             registration_error_deg=1.0, registration_error_um=200.0,
         )
-        registration = _registration(sensor, nominal, home, sc)
+        registration = register_scanner(sensor, nominal, home, sc)
     else:
         sensor = DirectSensor(truth, noise_um=sc.oct.direct_noise_um, seed=sc.seed)
 
@@ -225,7 +230,7 @@ def run_demo(
 
     # 3. interpolation to the fast trajectory
     stage("interpolating the fast trajectory")
-    q_ref = _fast_trajectory(run, sc)
+    q_ref = fast_trajectory(run, sc)
     fs = sc.trajectory.fs_hz
 
     # 4. identification and dynamic ILC

@@ -126,7 +126,7 @@ def draw(
         (first iteration with q4 ≤ 1° and q1, q2 ≤ 0.1°, -1: never); ``dyn_feasible``,
         ``dyn_converged`` (the convergence certificate); ``warnings`` (how many the run gave).
     """
-    from ilcrot.demo import _fast_trajectory, _registration
+    from ilcrot.demo import fast_trajectory, register_scanner
     from ilcrot.dynamic import DynamicILC, DynamicProblem
     from ilcrot.kinematic import KinematicILC, KinematicProblem
     from ilcrot.sensors import DirectSensor, SimulatedOct
@@ -150,12 +150,12 @@ def draw(
                 truth, nominal, seed=sc.seed, shape=sc.oct.shape, voxel_um=sc.oct.voxel_um,
                 radius_um=sc.oct.radius_um, registration_error_deg=1.0, registration_error_um=200.0,
             )
-            _registration(sensor, nominal, home, sc)
+            register_scanner(sensor, nominal, home, sc)
         else:
             sensor = DirectSensor(truth, noise_um=sc.oct.direct_noise_um, seed=sc.seed)
         problem = KinematicProblem(nominal, sensor, grid=sc.kinematic.grid, home=home, truth=truth)
         run = KinematicILC(problem, sc.kinematic.algorithm).run(k_iter)
-        q_ref = _fast_trajectory(run, sc)
+        q_ref = fast_trajectory(run, sc)
         fs = sc.trajectory.fs_hz
         servo = SimulatedServo(sc.servo.params(), fs_hz=fs, seed=sc.seed + sc.servo.seed_offset)
         dres = DynamicILC(DynamicProblem(q_ref, servo, fs_hz=fs), sc.dynamic.algorithm).run(d_iter)
