@@ -28,6 +28,8 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from numpy.typing import ArrayLike  # noqa: E402
 
+from ilcrot.metrics import _real_array  # noqa: E402
+
 __all__ = ["tip_paths", "rms_per_iteration", "tool_in_volume", "fast_trajectory", "dynamic_joints"]
 
 _REPEAT_COLOURS = plt.get_cmap("tab10").colors
@@ -42,16 +44,7 @@ def _save(fig: Figure, path: str | Path | None) -> Figure:
 
 def _real(name: str, value: ArrayLike) -> np.ndarray:
     """``value`` as a float array: real dtype, rectangular, finite; else an error naming ``name``."""
-    try:
-        raw = np.asarray(value)
-    except ValueError as exc:
-        raise ValueError(f"{name}: expected a rectangular array of real numbers ({exc})") from exc
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{name}: expected real numbers, got dtype {raw.dtype}")
-    arr = raw.astype(float)
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name}: expected finite values, got NaN or infinity")
-    return arr
+    return _real_array(name, value, max_abs=None)
 
 
 def _paths(name: str, paths: Sequence[ArrayLike]) -> list[np.ndarray]:

@@ -20,8 +20,9 @@ __all__ = ["trajectory_error", "path_error", "rms", "peak_excursion"]
 _MAX_ABS = 1e150
 
 
-def _real_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
-    """``value`` as float64, refusing non-real dtypes, ragged nesting, NaN, inf and absurd sizes."""
+def _real_array(name: str, value: ArrayLike, max_abs: float | None = _MAX_ABS) -> NDArray[np.float64]:
+    """``value`` as float64, refusing non-real dtypes, ragged nesting, NaN, inf and (unless
+    ``max_abs`` is None) values beyond ``max_abs``."""
     try:
         raw = np.asarray(value)
     except ValueError as exc:
@@ -31,8 +32,8 @@ def _real_array(name: str, value: ArrayLike) -> NDArray[np.float64]:
     arr = raw.astype(np.float64)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: expected finite values, got NaN or infinity")
-    if arr.size and np.max(np.abs(arr)) > _MAX_ABS:
-        raise ValueError(f"{name}: expected values of a physical size (|x| <= {_MAX_ABS:g}), got {np.max(np.abs(arr)):g}")
+    if max_abs is not None and arr.size and np.max(np.abs(arr)) > max_abs:
+        raise ValueError(f"{name}: expected values of a physical size (|x| <= {max_abs:g}), got {np.max(np.abs(arr)):g}")
     return arr
 
 
