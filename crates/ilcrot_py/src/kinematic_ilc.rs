@@ -10,7 +10,7 @@ use ilc_core::dls::{dls_inverse, DlsOptions};
 use ilc_core::grid::Axis;
 use ilc_core::interp::{Method, Table};
 use ilc_core::kinematic_ilc::{update_point, PointUpdate, UpdateOptions};
-use ilc_core::{IlcError, JacobianMethod, Step};
+use ilc_core::IlcError;
 use nalgebra::{Matrix3, Vector3, Vector4};
 use numpy::{
     PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
@@ -21,7 +21,7 @@ use pyo3::prelude::*;
 use rayon::prelude::*;
 
 use crate::errors::ilc_err;
-use crate::kinematics::KinematicChain;
+use crate::kinematics::{jacobian_method, KinematicChain};
 
 /// Row-major values of an array: borrowed when contiguous, copied otherwise.
 fn flat<'a, D: numpy::ndarray::Dimension>(
@@ -170,17 +170,7 @@ fn kinematic_update<'py>(
         }
         None => None,
     };
-    let method = match (central, step) {
-        (false, None) => JacobianMethod::Analytic,
-        (false, Some(_)) => {
-            return Err(PyValueError::new_err(
-                "step: only the central-difference Jacobian takes a step",
-            ))
-        }
-        (true, None) => JacobianMethod::Central(Step::Auto),
-        (true, Some(h)) if h.len() == 1 => JacobianMethod::Central(Step::Uniform(h[0])),
-        (true, Some(h)) => JacobianMethod::Central(Step::PerJoint(h)),
-    };
+    let method = jacobian_method(central, step)?;
     let options = UpdateOptions {
         learning_gain,
         method,

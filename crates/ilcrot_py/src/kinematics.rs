@@ -96,19 +96,27 @@ impl KinematicChain {
     }
 
     fn method(&self, central: bool, step: Option<Vec<f64>>) -> PyResult<JacobianMethod> {
-        let method = match (central, step) {
-            (false, None) => JacobianMethod::Analytic,
-            (false, Some(_)) => {
-                return Err(PyValueError::new_err(
-                    "step: only the central-difference Jacobian takes a step",
-                ))
-            }
-            (true, None) => JacobianMethod::Central(Step::Auto),
-            (true, Some(h)) => JacobianMethod::Central(Step::PerJoint(h)),
-        };
+        let method = jacobian_method(central, step)?;
         method.check(self.chain.n_joints()).map_err(ilc_err)?;
         Ok(method)
     }
+}
+
+/// The Jacobian method a binding's `(central, step)` arguments ask for: analytic, or the
+/// central difference with the automatic step, one step for every joint (`[h]`) or one per
+/// joint. Shared by the kinematics and kinematic-ILC bindings.
+pub(crate) fn jacobian_method(central: bool, step: Option<Vec<f64>>) -> PyResult<JacobianMethod> {
+    Ok(match (central, step) {
+        (false, None) => JacobianMethod::Analytic,
+        (false, Some(_)) => {
+            return Err(PyValueError::new_err(
+                "step: only the central-difference Jacobian takes a step",
+            ))
+        }
+        (true, None) => JacobianMethod::Central(Step::Auto),
+        (true, Some(h)) if h.len() == 1 => JacobianMethod::Central(Step::Uniform(h[0])),
+        (true, Some(h)) => JacobianMethod::Central(Step::PerJoint(h)),
+    })
 }
 
 #[pymethods]
