@@ -19,11 +19,15 @@ from ilcrot.kinematic import (
     KinematicGrid,
     KinematicILC,
     KinematicProblem,
+    SafetyWarning,
 )
+from ilcrot.safety import SafetyEnvelope
 from ilcrot.sensors import DirectSensor
 
 TRUTH = ilcrot.Robot.iriss(ilcrot.IrissErrors.default())
 NOMINAL = ilcrot.Robot.iriss()
+#: no joint limits and no trust region: for the test robots that are not IRISS
+UNLIMITED = SafetyEnvelope(joint_min=(-np.inf,) * 4, joint_max=(np.inf,) * 4, max_step=(1e3,) * 3, max_tip_step_mm=1e3)
 
 
 def problem(seed: int = 0, noise_um: float = 3.0, nominal: ilcrot.Robot = NOMINAL, truth: ilcrot.Robot = TRUTH, **kw: object) -> KinematicProblem:
@@ -48,7 +52,7 @@ def test_one_update_with_the_exact_jacobian_and_unit_gain_removes_a_linear_error
     plant = cartesian_robot()
     p = KinematicProblem(plant, DirectSensor(plant, noise_um=0.0), home=np.array([1.0, 2.0, 3.0, 0.0]), truth=plant)
     for jac in ("analytic", "central"):
-        run = KinematicILC(p, KinematicAlgorithm(jacobian=jac, max_inner_iterations=1)).run(1)
+        run = KinematicILC(p, KinematicAlgorithm(jacobian=jac, max_inner_iterations=1), UNLIMITED).run(1)
         assert run.max_um[0] > 700  # the 0.4 mm eccentric tip orbits by 0.8 mm
         assert run.max_um[1] < 1e-6, f"{jac}: {run.max_um[1]} um left after one exact update"
 
@@ -92,7 +96,10 @@ def test_a_gain_that_breaks_the_convergence_condition_is_reported() -> None:
         run = KinematicILC(problem(), KinematicAlgorithm(learning_gain=2.5)).run(2)
     assert any("learning_gain=2.5" in str(w.message) and "nominal" in str(w.message) for w in record)
     assert run.convergence_violated and run.violations
-    assert run.rms_um[-1] > run.rms_um[0]
+    # the error grew after the first update (|1 - 2.5| = 1.5): the envelope halved the gain
+    assert run.rms_um[1] > run.rms_um[0]
+    assert run.learning_gain == [2.5, 1.25]
+    assert run.decision_counts()["gain_halved"] == 1
     with pytest.raises(ConvergenceError, match="learning_gain"):
         KinematicILC(problem(), KinematicAlgorithm(learning_gain=2.5, on_violation="raise")).run(2)
 
@@ -101,11 +108,17 @@ def test_a_gain_the_nominal_model_accepts_but_the_plant_does_not_is_caught_from_
     # The nominal model thinks the reach is 7 mm (true 20): alpha = 1 on it overshoots ~3x.
     bad = ilcrot.Robot.iriss(tip_distance_mm=7.0)
     with pytest.warns(ConvergenceWarning) as record:
-        run = KinematicILC(problem(nominal=bad), KinematicAlgorithm()).run(2)
-    assert any("estimated" in str(w.message) for w in record)
+        run = KinematicILC(problem(nominal=bad), KinematicAlgorithm()).run(4)
+    assert any("the error grew" in str(w.message) for w in record)
     assert not any("nominal model" in str(w.message) for w in record)
     assert run.convergence_violated
-    assert np.nanmax(run.contraction[1]) > 1.0
+    # the envelope: scans ~3x off the predicted motion are held (not applied) for a round, the
+    # growth halves the gain, and with it the contraction estimated from the data is < 1
+    counts = run.decision_counts()
+    assert counts["held"] > 0 and counts["gain_halved"] == 1 and not run.stopped
+    assert run.learning_gain[1:] == [0.5, 0.5, 0.5]
+    assert 0.3 < np.nanmax(run.contraction[2]) < 0.7
+    assert run.rms_um[-1] < 0.5 * run.rms_um[0]
 
 
 def test_a_convergent_gain_raises_no_warning() -> None:
@@ -145,13 +158,32 @@ def test_same_seed_same_bits() -> None:
     assert a.rms_um == b.rms_um
 
 
-def test_a_sensor_that_raises_stops_the_run_with_its_message() -> None:
+def test_a_sensor_that_never_finds_the_tool_stops_the_run_with_its_message() -> None:
     class Broken:
+        def __init__(self) -> None:
+            self.calls = 0
+
         def measure(self, q: object) -> np.ndarray:
+            self.calls += 1
             raise ilcrot.sensors.ScanRejected("no tool in view")
 
-    with pytest.raises(ValueError, match="no tool in view"):
-        KinematicILC(KinematicProblem(NOMINAL, Broken())).run(1)
+    sensor = Broken()
+    with pytest.warns(SafetyWarning, match="no tool in view"):
+        run = KinematicILC(KinematicProblem(NOMINAL, sensor)).run(1)
+    assert run.stopped and "no grid point could be measured" in (run.stop_reason or "")
+    assert run.iterations == 0 and run.q.shape[0] == 1, "nothing was updated"
+    # every reference was tried max_attempts x 2 times, then nothing else was commanded
+    assert sensor.calls == len(KinematicGrid().depth_mm) * SafetyEnvelope().max_attempts * 2
+    assert run.to_json()["rms_um"] == [None]
+
+
+def test_a_sensor_that_breaks_its_contract_raises_naming_the_sensor() -> None:
+    class Wrong:
+        def measure(self, q: object) -> np.ndarray:
+            return np.zeros(2)
+
+    with pytest.raises(ValueError, match="^sensor"):
+        KinematicILC(KinematicProblem(NOMINAL, Wrong())).run(1)
 
 
 @pytest.mark.parametrize(

@@ -31,7 +31,9 @@ from ilcrot.kinematic import (
     KinematicILC,
     KinematicProblem,
     KinematicRun,
+    SafetyWarning,
 )
+from ilcrot.safety import SafetyEnvelope
 from ilcrot.sensors import DirectSensor, SimulatedOct, TipSensor
 from ilcrot.trajectory import JointTable, joint_trajectory
 
@@ -61,6 +63,8 @@ __all__ = [
     "KinematicILC",
     "KinematicProblem",
     "KinematicRun",
+    "SafetyEnvelope",
+    "SafetyWarning",
     "SimulatedOct",
     "TipSensor",
     "joint_trajectory",

@@ -36,6 +36,7 @@ from ilcrot.dynamic import DynamicILC, DynamicProblem, result_json
 from ilcrot.kinematic import ConvergenceWarning, KinematicILC, KinematicProblem, KinematicRun
 from ilcrot.metrics import path_error, trajectory_error
 from ilcrot.report import Comparison, write_json, write_report
+from ilcrot.safety import describe_safety
 from ilcrot.robot import Robot
 from ilcrot.scenario import Scenario, default_scenario
 from ilcrot.sensors import DirectSensor, SimulatedOct, default_oct_from_robot
@@ -207,7 +208,7 @@ def run_demo(
     with warnings.catch_warnings():
         warnings.simplefilter("always", ConvergenceWarning)
         warnings.showwarning = lambda msg, *a, **k: print(f"warning: {msg}", file=progress or sys.stderr)
-        run = KinematicILC(problem, sc.kinematic.algorithm).run(sc.kinematic.iterations, progress=progress)
+        run = KinematicILC(problem, sc.kinematic.algorithm, sc.kinematic.safety).run(sc.kinematic.iterations, progress=progress)
 
     stage(f"measuring the roll before and after, {sc.kinematic.repeats} times")
     ref0 = run.reference_mm[0]
@@ -345,6 +346,7 @@ def run_demo(
             "Kinematic ILC per iteration",
             "\n".join(f"- iteration {k}: RMS {r:.1f} µm, max {m:.1f} µm" for k, (r, m) in enumerate(zip(run.rms_um, run.max_um))),
         ),
+        ("Safety envelope of the kinematic ILC", describe_safety(run.safety_summary())),
         (
             "Dynamic ILC per iteration (max error; deg, q3 in mm)",
             "\n".join(

@@ -41,7 +41,9 @@ from numpy.typing import ArrayLike, NDArray
 from ilcrot import _core
 from ilcrot.robot import IRISS_HOME, Robot
 from ilcrot.sensors import TipSensor
+from ilcrot.kinematic_measure import GatedSensor
 from ilcrot.kinematic_state import RunHistory, load_rounds, save_round
+from ilcrot.safety import ACTIONS, Decision, SafetyEnvelope, limit_step
 from ilcrot.state import StateStore
 from ilcrot.trajectory import JointTable
 
@@ -53,11 +55,16 @@ __all__ = [
     "KinematicILC",
     "KinematicProblem",
     "KinematicRun",
+    "SafetyWarning",
 ]
 
 
 class ConvergenceWarning(UserWarning):
     """The learning gain breaks (or is estimated to break) ‖I − J*·L‖ < 1 somewhere."""
+
+
+class SafetyWarning(UserWarning):
+    """The safety envelope stopped the run (the reason is in ``KinematicRun.stop_reason``)."""
 
 
 class ConvergenceError(ValueError):
@@ -93,6 +100,11 @@ def _axis(name: str, values: ArrayLike) -> tuple[float, ...]:
     if not np.isfinite(arr).all() or (np.diff(arr) <= 0).any():
         raise ValueError(f"{name}: expected finite, strictly increasing values, got {arr.tolist()}")
     return tuple(float(v) for v in arr)
+
+
+def _rounded(values: list[float]) -> list[float | None]:
+    """µm to 4 decimals for JSON; None for a round nothing could be measured in (NaN)."""
+    return [round(v, 4) if math.isfinite(v) else None for v in values]
 
 
 @dataclass(frozen=True)
@@ -282,9 +294,10 @@ class KinematicRun:
     q : (K+1, n_depth, n_roll, 4) ndarray
         The joint table of every iteration (rad, mm).
     tips_mm : (K+1, n_depth, n_roll, 3) ndarray
-        Measured tips (robot frame, mm); the reference column holds the reference.
+        Measured tips (robot frame, mm); the reference column holds the reference. NaN where
+        the safety envelope skipped the point (no consistent scan; see ``decisions``).
     errors_mm : (K+1, n_depth, n_roll, 3) ndarray
-        e = reference − measured tip.
+        e = reference − measured tip (NaN where skipped).
     reference_mm : (n_depth, 3) ndarray
         The reference tip per depth (measured at the first roll).
     rms_um, max_um : list of float
@@ -309,6 +322,19 @@ class KinematicRun:
         The sensor's counts (scans, retries, rejections), if it keeps them.
     elapsed_s : float
         Wall time of the run.
+    safety : SafetyEnvelope
+        The envelope the run kept to.
+    decisions : list of Decision
+        Every decision of the envelope (lost and gated scans, skipped and held points, scaled
+        and clipped updates, frozen points, gain halvings, a stop), in order.
+    learning_gain : list of float
+        The gain α of each update (halved on divergence).
+    tip_step_mm : (K, n_depth, n_roll) ndarray
+        Predicted tip motion ‖J*·δq‖ of each update (0 in the reference column).
+    frozen : (n_depth, n_roll − 1) bool ndarray
+        Points frozen as unresponsive.
+    stop_reason : str or None
+        Why the envelope stopped the run early (None: it ran every iteration).
     """
 
     grid: KinematicGrid
@@ -327,6 +353,37 @@ class KinematicRun:
     violations: list[str]
     scans: dict[str, Any]
     elapsed_s: float
+    safety: SafetyEnvelope = field(default_factory=SafetyEnvelope)
+    decisions: list[Decision] = field(default_factory=list)
+    learning_gain: list[float] = field(default_factory=list)
+    tip_step_mm: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 0, 0)))
+    frozen: NDArray[np.bool_] = field(default_factory=lambda: np.zeros((0, 0), dtype=bool))
+    stop_reason: str | None = None
+
+    @property
+    def stopped(self) -> bool:
+        """Whether the safety envelope stopped the run before its last iteration."""
+        return self.stop_reason is not None
+
+    def decision_counts(self) -> dict[str, int]:
+        """How many times each envelope action was taken (:data:`ilcrot.safety.ACTIONS` order)."""
+        counts = {name: 0 for name in ACTIONS}
+        for d in self.decisions:
+            counts[d.action] = counts.get(d.action, 0) + 1
+        return counts
+
+    def safety_summary(self) -> dict[str, Any]:
+        """The envelope's record, JSON-ready: counts, every decision, the gain of each update,
+        the largest predicted tip step per update, frozen points and why the run stopped."""
+        return {
+            "counts": self.decision_counts(),
+            "learning_gain": [float(g) for g in self.learning_gain],
+            "tip_step_max_mm": [round(float(t.max()), 6) if t.size else 0.0 for t in self.tip_step_mm],
+            "skipped_points": [int((~np.isfinite(e[:, 1:]).all(axis=-1)).sum()) for e in self.errors_mm],
+            "frozen_points": [[int(i), int(j) + 1] for i, j in np.argwhere(self.frozen)],
+            "stopped": self.stop_reason,
+            "decisions": [d.as_dict() for d in self.decisions],
+        }
 
     @property
     def iterations(self) -> int:
@@ -358,12 +415,12 @@ class KinematicRun:
         between runs of the same seed (and between a resumed and an uninterrupted run).
         """
         out: dict[str, Any] = {
-            "rms_um": [round(v, 4) for v in self.rms_um],
-            "max_um": [round(v, 4) for v in self.max_um],
+            "rms_um": _rounded(self.rms_um),
+            "max_um": _rounded(self.max_um),
         }
         if self.true_rms_um is not None and self.true_max_um is not None:
-            out["true_rms_um"] = [round(v, 4) for v in self.true_rms_um]
-            out["true_max_um"] = [round(v, 4) for v in self.true_max_um]
+            out["true_rms_um"] = _rounded(self.true_rms_um)
+            out["true_max_um"] = _rounded(self.true_max_um)
         out.update(
             {
                 "iterations": self.iterations,
@@ -374,6 +431,7 @@ class KinematicRun:
                 "convergence_violated": self.convergence_violated,
                 "violations": self.violations,
                 "scans": self.scans,
+                "safety": self.safety_summary(),
                 **({"elapsed_s": round(self.elapsed_s, 3)} if timing else {}),
                 "reference_mm": self.reference_mm.tolist(),
                 "q_final": self.q[-1].tolist(),
@@ -397,14 +455,19 @@ class KinematicILC:
     True
     """
 
-    def __init__(self, problem: KinematicProblem, algorithm: KinematicAlgorithm | None = None) -> None:
+    def __init__(self, problem: KinematicProblem, algorithm: KinematicAlgorithm | None = None,
+                 safety: SafetyEnvelope | None = None) -> None:
         if not isinstance(problem, KinematicProblem):
             raise TypeError(f"problem: expected a KinematicProblem, got {type(problem).__name__}")
         algorithm = KinematicAlgorithm() if algorithm is None else algorithm
         if not isinstance(algorithm, KinematicAlgorithm):
             raise TypeError(f"algorithm: expected a KinematicAlgorithm, got {type(algorithm).__name__}")
+        safety = SafetyEnvelope() if safety is None else safety
+        if not isinstance(safety, SafetyEnvelope):
+            raise TypeError(f"safety: expected an ilcrot.safety.SafetyEnvelope or None, got {type(safety).__name__}")
         self.problem = problem
         self.algorithm = algorithm
+        self.safety = safety
 
     # -- pieces ---------------------------------------------------------------------------
     def _measure(self, q: NDArray[np.float64], averages: int) -> NDArray[np.float64]:
@@ -414,13 +477,13 @@ class KinematicILC:
             raise ValueError(f"sensor: measure(q) must return 3 finite values (mm), got {tip!r}")
         return tip
 
-    def _update(self, q: NDArray[np.float64], e: NDArray[np.float64], correction: NDArray[np.float64] | None) -> Any:
+    def _update(self, q: NDArray[np.float64], e: NDArray[np.float64], correction: NDArray[np.float64] | None, *, gain: float | None = None) -> Any:
         a = self.algorithm
         return _core.kinematic_update(
             self.problem.robot._chain,
             np.ascontiguousarray(q),
             np.ascontiguousarray(e),
-            a.learning_gain,
+            a.learning_gain if gain is None else gain,
             central=a.jacobian == "central",
             step=None if a.step is None else [a.step],
             condition_limit=a.condition_limit,
@@ -433,6 +496,98 @@ class KinematicILC:
     def _jacobians(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
         j = np.asarray(self.problem.robot.jacobian(q, method="analytic"))
         return np.ascontiguousarray(j[:, :, :3])
+
+    # -- the safety envelope (ilcrot.safety) -------------------------------------------------
+    def _stop(self, h: RunHistory, k: int, reason: str) -> None:
+        h.stop_reason = reason
+        h.decisions.append(Decision(k, "stopped", None, None, reason))
+        warnings.warn(f"kinematic ILC stopped: {reason}", SafetyWarning, stacklevel=3)
+
+    def _where(self, flat: int) -> tuple[int, int]:
+        nr1 = self.problem.grid.shape[1] - 1
+        return flat // nr1, flat % nr1 + 1
+
+    def _check_divergence(self, h: RunHistory, k: int, norms: NDArray[np.float64], prev: NDArray[np.float64],
+                          noise_mm: float, violations: list[str]) -> None:
+        """Divergence seen in the data: over the points measured in both rounds, an RMS error
+        above the noise that grew by ``divergence_ratio``, or errors above the noise that grew at
+        more than a fifth of the points. It halves the gain, or stops the run when the gain has
+        been halved ``max_halvings`` times."""
+        both = np.isfinite(norms) & np.isfinite(prev)
+        if not both.any():
+            return
+        now, before = norms[both], prev[both]
+        rms_now, rms_before = float(np.sqrt(np.mean(now**2))), float(np.sqrt(np.mean(before**2)))
+        big = before > 10.0 * noise_mm
+        grew = big & (now > 1.05 * before)
+        spread = big.sum() > 0 and grew.sum() > 0.2 * max(1, big.sum())
+        if spread:
+            self._violation(
+                f"iteration {k}: the error grew at {int(grew.sum())} of {int(big.sum())} grid "
+                f"points with errors above the noise; learning_gain={h.gain:g} is too large for this plant",
+                violations,
+            )
+        rising = rms_now > self.safety.divergence_ratio * rms_before and rms_now > 10.0 * noise_mm
+        if not (spread or rising):
+            return
+        why = f"the RMS error grew from {rms_before * 1e3:.2f} to {rms_now * 1e3:.2f} um"
+        if h.halvings >= self.safety.max_halvings:
+            self._stop(h, k, f"iteration {k}: {why} after {h.halvings} halvings of the learning gain "
+                             f"(now {h.gain:g}); stopped with the joints of the last round")
+            return
+        h.halvings += 1
+        h.gain *= 0.5
+        h.decisions.append(Decision(k, "gain_halved", None, None, f"{why}: learning gain halved to {h.gain:g}"))
+
+    def _check_responsive(self, h: RunHistory, k: int, seen: NDArray[np.float64], noise_mm: float) -> None:
+        """Freeze points that moved less than ``unresponsive_ratio`` of the predicted motion
+        after two updates running."""
+        motion = h.pred_motion[-1]
+        base = h.pred[-1] - motion
+        size = np.linalg.norm(motion, axis=1)
+        big = (size > 10.0 * noise_mm) & np.isfinite(seen).all(axis=1) & ~h.frozen
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = np.einsum("mi,mi->m", seen - base, motion) / size**2
+        slow = big & (ratio < self.safety.unresponsive_ratio)
+        h.unresponsive = np.where(slow, h.unresponsive + 1, np.where(big, 0, h.unresponsive))
+        for f in np.flatnonzero((h.unresponsive >= 2) & ~h.frozen):
+            h.frozen[f] = True
+            i, j = self._where(int(f))
+            h.decisions.append(Decision(
+                k, "unresponsive", i, j,
+                f"the tip moved {ratio[f]:.2f} of the predicted {size[f] * 1e3:.1f} um twice running (a saturated "
+                "joint or a slipped tool?): frozen at its current joints, not recovered"))
+
+    def _envelope_step(self, h: RunHistory, k: int, q: NDArray[np.float64], q_new: NDArray[np.float64],
+                       jac: NDArray[np.float64], ok: NDArray[np.bool_], tips: NDArray[np.float64],
+                       held: NDArray[np.float64], noise_mm: float) -> NDArray[np.float64]:
+        """The update brought inside the limits and the trust region (points not ``ok`` keep
+        their joints), and the prediction of the next round's tips from it."""
+        env = self.safety
+        safe, s, clipped = limit_step(q, q_new, jac, env)
+        safe[~ok] = q[~ok]
+        for f in np.flatnonzero(ok & (s < 1.0 - 1e-12)):
+            i, j = self._where(int(f))
+            h.decisions.append(Decision(k, "trust_region", i, j, f"update scaled by {s[f]:.3f} into the trust region"))
+        for f in np.flatnonzero(ok & clipped):
+            i, j = self._where(int(f))
+            h.decisions.append(Decision(k, "joint_limit", i, j, "update clipped at a joint limit"))
+        motion = np.einsum("mij,mj->mi", jac, (safe - q)[:, :3])
+        a_scans = self.algorithm.scan_averages
+        sigma_new = np.sqrt(noise_mm**2 * (1.0 + 1.0 / a_scans) + (env.model_uncertainty * np.linalg.norm(motion, axis=1)) ** 2)
+        prev_pred = h.pred[-1] if h.pred else np.full_like(tips, np.nan)
+        prev_sigma = h.pred_sigma[-1] if h.pred_sigma else np.full(len(tips), np.nan)
+        has_held = np.isfinite(held).all(axis=1)
+        measured = np.isfinite(tips).all(axis=1) & ~has_held
+        pred = np.where(measured[:, None], tips + motion, np.where(has_held[:, None], held, prev_pred))
+        sigma = np.where(measured, sigma_new, np.where(has_held, noise_mm * math.sqrt(2.0), prev_sigma))
+        motion[~measured] = 0.0
+        h.pred.append(pred)
+        h.pred_sigma.append(sigma)
+        h.pred_motion.append(motion)
+        h.tip_step.append(np.linalg.norm(motion, axis=1))
+        h.gains.append(h.gain)
+        return safe
 
     def _violation(self, message: str, violations: list[str], *, record: bool = True) -> None:
         if record:
@@ -488,15 +643,22 @@ class KinematicILC:
             raise TypeError(f"resume: expected a bool, got {resume!r}")
         if resume and state is None:
             raise ValueError("resume: needs state=StateStore(...) holding the run to continue")
-        a, p = self.algorithm, self.problem
+        a, p, env = self.algorithm, self.problem, self.safety
         t0 = time.perf_counter()
         grid = p.grid
         nd, nr = grid.shape
         q = grid.joints(p.home)
+        env.check_table(q)  # nothing is commanded outside the envelope, not even the first round
         m_corr = nd * (nr - 1)  # points that are corrected (all but the reference roll)
         ref_avg = a.reference_averages if a.reference_averages is not None else 2 * a.scan_averages
         h = load_rounds(state, k_max, (nd, nr), p.sensor) if resume and state is not None else RunHistory()
+        if not resume:
+            h.gain = a.learning_gain
+            h.unresponsive = np.zeros(m_corr, dtype=np.int64)
+            h.frozen = np.zeros(m_corr, dtype=bool)
         violations = h.violations
+        noise_mm = a.noise_um * 1e-3
+        gs = GatedSensor(p.sensor, env, noise_mm, decisions=h.decisions)
 
         # The convergence condition on the nominal model, before anything runs.
         flat_q = q[:, 1:].reshape(-1, 4)
@@ -518,7 +680,6 @@ class KinematicILC:
         pairs_dq, pairs_res, pairs_ok = h.pair_dq, h.pair_res, h.pair_ok
         true_ref = None if p.truth is None else np.asarray(p.truth.tip(q[:, 0]))
         scale = np.linalg.norm(j_nom.mean(axis=0), axis=0)
-        noise_mm = a.noise_um * 1e-3
         mu = 2.0 * noise_mm**2 / a.jacobian_prior**2
         # A direction is learned only where the steps' RMS tip motion exceeds ~5x the noise of
         # a measured motion (two scans): below that the closed-loop bias dominates.
@@ -543,27 +704,44 @@ class KinematicILC:
             if progress is not None:
                 print(f"kinematic ILC: resumed from {state.directory} after iteration {k0}", file=progress)
         else:
-            reference = np.array([self._measure(q[i, 0], ref_avg) for i in range(nd)])
+            reference = np.full((nd, 3), np.nan)
+            for i in range(nd):
+                r = gs.reference(q[i, 0], ref_avg, (0, i, 0))
+                if r is not None:
+                    reference[i] = r
             h.reference = reference
         for k in range(k0, k_max + 1):
             if resume and k == k0:
                 # Round k0 was measured before the stop: take it as saved and go on to its update.
-                tips, err = tips_hist[-1], err_hist[-1]
+                tips, err, held = tips_hist[-1], err_hist[-1], h.held[-1]
                 e_flat = err[:, 1:].reshape(-1, 3)
                 norms = np.linalg.norm(e_flat, axis=1)
+                applied = np.isfinite(norms) & ~np.isfinite(held[:, 1:].reshape(-1, 3)).all(axis=1)
                 flat_q = q[:, 1:].reshape(-1, 4)
             else:
-                tips = np.empty((nd, nr, 3))
-                tips[:, 0] = reference
-                for i in range(nd):
-                    for j in range(1, nr):
-                        tips[i, j] = self._measure(q[i, j], a.scan_averages)
+                pred = h.pred[-1] if h.pred else None
+                pred_sigma = h.pred_sigma[-1] if h.pred_sigma else None
+                measured = gs.round(k, q, reference, grid.roll_rad, a.scan_averages, pred, pred_sigma)
+                held = measured.held
+                applied = np.isfinite(measured.tips[:, 1:]).all(axis=2).ravel()
+                # Where the plant was seen: the accepted tip, else a held one (scans that agree
+                # with each other but not with the prediction: real, but not applied).
+                tips = np.where(np.isfinite(measured.tips).all(axis=2)[:, :, None], measured.tips, held)
                 err = reference[:, None, :] - tips
                 err[:, 0] = 0.0
                 e_flat = err[:, 1:].reshape(-1, 3)
                 norms = np.linalg.norm(e_flat, axis=1)
-                rms.append(float(np.sqrt(np.mean(norms**2))) * 1e3)
-                mx.append(float(norms.max()) * 1e3)
+                ok = np.isfinite(norms)
+                if ok.any():
+                    rms.append(float(np.sqrt(np.mean(norms[ok] ** 2))) * 1e3)
+                    mx.append(float(norms[ok].max()) * 1e3)
+                else:
+                    rms.append(math.nan)
+                    mx.append(math.nan)
+                    last = next((d.detail for d in reversed(h.decisions) if d.action == "lost_scan"), None)
+                    self._stop(h, k, f"round {k}: no grid point could be measured (every scan lost or gated"
+                                     + (f"; last: {last.removeprefix('scanned again: ')}" if last else "")
+                                     + "); stopped with the joints of the last round")
                 if p.truth is not None and true_ref is not None:
                     tt = np.asarray(p.truth.tip(q[:, 1:].reshape(-1, 4))).reshape(nd, nr - 1, 3)
                     tn = np.linalg.norm(true_ref[:, None, :] - tt, axis=2)
@@ -571,38 +749,35 @@ class KinematicILC:
                     true_max.append(float(tn.max()) * 1e3)
                 tips_hist.append(tips)
                 err_hist.append(err)
+                h.held.append(held)
                 q_hist.append(q.copy())
 
                 flat_q = q[:, 1:].reshape(-1, 4)
+                seen = tips[:, 1:].reshape(-1, 3)
+                if h.pred_motion:
+                    self._check_responsive(h, k, seen, noise_mm)
                 # Secant pairs: how the tip really moved for the joints applied last time.
                 if prev_tips is not None and prev_q is not None:
                     dq = (flat_q - prev_q)[:, :3]
-                    dr_meas = (tips[:, 1:].reshape(-1, 3) - prev_tips)
+                    dr_meas = seen - prev_tips
                     dr_nom = np.asarray(p.robot.tip(flat_q)) - np.asarray(p.robot.tip(prev_q))
                     # Steps driven by noise carry no information and a closed-loop bias (the noise in
                     # the error that commanded the step reappears in the measured motion): keep only
                     # steps whose predicted motion is well above the measurement noise.
-                    informative = np.linalg.norm(dr_nom, axis=1) > 8.0 * noise_mm
+                    informative = (np.linalg.norm(dr_nom, axis=1) > 8.0 * noise_mm) & np.isfinite(dr_meas).all(axis=1)
                     pairs_dq.append(dq)
-                    pairs_res.append(dr_meas - dr_nom)
+                    pairs_res.append(np.nan_to_num(dr_meas - dr_nom))
                     pairs_ok.append(informative)
-                    # Divergence seen in the data: errors well above the noise that grew.
                     if prev_err_norm is not None:
-                        big = prev_err_norm > 10.0 * noise_mm
-                        grew = big & (norms > 1.05 * prev_err_norm)
-                        if grew.sum() > 0.2 * max(1, big.sum()) and big.sum() > 0:
-                            self._violation(
-                                f"iteration {k}: the error grew at {int(grew.sum())} of {int(big.sum())} grid "
-                                f"points with errors above the noise; learning_gain={a.learning_gain} "
-                                "is too large for this plant",
-                                violations,
-                            )
+                        self._check_divergence(h, k, norms, prev_err_norm, noise_mm, violations)
                 if progress is not None:
+                    n_dec = sum(1 for d in h.decisions if d.iteration == k)
                     print(f"kinematic ILC: iteration {k}: rms {rms[-1]:8.2f} um, max {mx[-1]:8.2f} um"
-                          + (f" (true rms {true_rms[-1]:.2f} um)" if true_rms else ""), file=progress)
+                          + (f" (true rms {true_rms[-1]:.2f} um)" if true_rms else "")
+                          + (f"; {n_dec} safety decisions" if n_dec else ""), file=progress)
                 if state is not None:
                     save_round(state, k, h, p.sensor)
-            if k == k_max:
+            if k == k_max or h.stop_reason is not None:
                 break
 
             j_nom = self._jacobians(flat_q)
@@ -613,7 +788,8 @@ class KinematicILC:
                 delta = _core.jacobian_correction(all_dq, all_res, weights, scale, mu, floor)
             else:
                 delta = np.zeros((m_corr, 3, 3))
-            up = self._update(flat_q, e_flat, delta if a.learn_jacobian else None)
+            ok = applied & ~h.frozen
+            up = self._update(flat_q, np.where(ok[:, None], e_flat, 0.0), delta if a.learn_jacobian else None, gain=h.gain)
             j_star = np.ascontiguousarray(j_nom + delta)
             rho = _core.convergence_contraction(j_star, up.gain)
             if pairs_dq and (rho >= 1.0).any():
@@ -623,13 +799,14 @@ class KinematicILC:
                     "or enable learn_jacobian",
                     violations,
                 )
-            if not up.converged.all():
+            if not up.converged[ok].all():
                 warnings.warn(
                     f"iteration {k}: the inner loop did not reach {a.inner_tolerance_mm} mm at "
-                    f"{int((~up.converged).sum())} grid points (max residual {up.residual_mm.max():.3g} mm)",
+                    f"{int((~up.converged[ok]).sum())} grid points (max residual {up.residual_mm.max():.3g} mm)",
                     ConvergenceWarning,
                     stacklevel=2,
                 )
+            q_next = self._envelope_step(h, k, flat_q, up.q, j_star, ok, tips[:, 1:].reshape(-1, 3), held[:, 1:].reshape(-1, 3), noise_mm)
             contraction_hist.append(rho.reshape(nd, nr - 1))
             cond_hist.append(up.condition.reshape(nd, nr - 1))
             damp_hist.append(up.damping.reshape(nd, nr - 1))
@@ -637,7 +814,7 @@ class KinematicILC:
             prev_q = flat_q.copy()
             prev_err_norm = norms
             q = q.copy()
-            q[:, 1:] = up.q.reshape(nd, nr - 1, 4)
+            q[:, 1:] = q_next.reshape(nd, nr - 1, 4)
 
         def stack(h: list[NDArray[np.float64]], fill: float) -> NDArray[np.float64]:
             out = np.full((len(h), nd, nr), fill)
@@ -663,5 +840,11 @@ class KinematicILC:
             violations=violations,
             scans=stats.as_dict() if stats is not None and hasattr(stats, "as_dict") else {},
             elapsed_s=time.perf_counter() - t0,
+            safety=self.safety,
+            decisions=list(h.decisions),
+            learning_gain=list(h.gains),
+            tip_step_mm=stack([t.reshape(nd, nr - 1) for t in h.tip_step], 0.0),
+            frozen=h.frozen.reshape(nd, nr - 1).copy(),
+            stop_reason=h.stop_reason,
         )
 

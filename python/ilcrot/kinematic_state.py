@@ -25,12 +25,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ilcrot.safety import Decision
 from ilcrot.state import StateError, StateStore
 
 __all__ = ["RunHistory", "load_rounds", "save_round"]
 
-_ROUND = ("q", "tips", "err")
-_UPDATE = ("contraction", "condition", "damping", "pair_dq", "pair_res", "pair_ok")
+_ROUND = ("q", "tips", "err", "held")
+_UPDATE = ("contraction", "condition", "damping", "pair_dq", "pair_res", "pair_ok",
+           "pred", "pred_sigma", "pred_motion", "tip_step")
 _SERIES = ("rms_um", "max_um", "true_rms_um", "true_max_um")
 
 
@@ -58,6 +60,21 @@ class RunHistory:
     true_rms_um: list[float] = field(default_factory=list)
     true_max_um: list[float] = field(default_factory=list)
     violations: list[str] = field(default_factory=list)
+    # the safety envelope (ilcrot.safety): per round the held positions; per update the
+    # prediction of the next round (tips, per-point sigma, predicted motion, its norm) and the
+    # gain used; and the envelope's running state after the last round
+    held: list[NDArray[np.float64]] = field(default_factory=list)
+    pred: list[NDArray[np.float64]] = field(default_factory=list)
+    pred_sigma: list[NDArray[np.float64]] = field(default_factory=list)
+    pred_motion: list[NDArray[np.float64]] = field(default_factory=list)
+    tip_step: list[NDArray[np.float64]] = field(default_factory=list)
+    gains: list[float] = field(default_factory=list)
+    decisions: list[Decision] = field(default_factory=list)
+    gain: float = 1.0
+    halvings: int = 0
+    unresponsive: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    frozen: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    stop_reason: str | None = None
 
 
 def save_round(store: StateStore, k: int, history: RunHistory, sensor: Any) -> None:
@@ -71,6 +88,15 @@ def save_round(store: StateStore, k: int, history: RunHistory, sensor: Any) -> N
     get_state = getattr(sensor, "get_state", None)
     meta: dict[str, Any] = {name: (getattr(history, name)[-1] if getattr(history, name) else None) for name in _SERIES}
     meta["violations"] = list(history.violations)
+    meta["safety"] = {
+        "decisions": [d.as_dict() for d in history.decisions],
+        "gains": list(history.gains),
+        "gain": history.gain,
+        "halvings": history.halvings,
+        "unresponsive": history.unresponsive.tolist(),
+        "frozen": history.frozen.tolist(),
+        "stop_reason": history.stop_reason,
+    }
     meta["sensor"] = get_state() if callable(get_state) else None
     store.save(k, arrays, meta)
 
@@ -115,6 +141,21 @@ def load_rounds(store: StateStore, k_max: int, grid_shape: tuple[int, int], sens
             if meta.get(name) is not None:
                 getattr(history, name).append(float(meta[name]))
     history.violations = [str(v) for v in meta.get("violations", [])]
+    safety = meta.get("safety")
+    if not isinstance(safety, dict):
+        raise StateError(f"{store.directory}: iteration {last} has no safety-envelope record; saved by an older ilcrot?")
+    try:
+        history.decisions = [Decision.from_dict(d) for d in safety["decisions"]]
+        history.gains = [float(g) for g in safety["gains"]]
+        history.gain = float(safety["gain"])
+        history.halvings = int(safety["halvings"])
+        history.unresponsive = np.asarray(safety["unresponsive"], dtype=np.int64)
+        history.frozen = np.asarray(safety["frozen"], dtype=bool)
+        history.stop_reason = None if safety["stop_reason"] is None else str(safety["stop_reason"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise StateError(f"{store.directory}: iteration {last}: unreadable safety-envelope record ({exc!r})") from exc
+    if history.frozen.shape != (nd * (nr - 1),) or history.unresponsive.shape != (nd * (nr - 1),):
+        raise StateError(f"{store.directory}: iteration {last}: safety record does not fit a grid of {(nd, nr)}")
     sensor_state = meta.get("sensor")
     if sensor_state is not None:
         set_state = getattr(sensor, "set_state", None)

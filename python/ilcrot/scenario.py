@@ -8,7 +8,7 @@ errors naming the dotted key (:class:`ilcrot.config.ConfigError`, a ValueError).
 The sections reuse the dataclasses of the areas themselves, so a parameter has one
 definition and one validation: ``robot.errors`` is an :class:`ilcrot.IrissErrors`,
 ``kinematic.grid`` a :class:`ilcrot.KinematicGrid`, ``kinematic.algorithm`` a
-:class:`ilcrot.KinematicAlgorithm`, ``servo.q1`` .. ``servo.q4`` are
+:class:`ilcrot.KinematicAlgorithm`, ``kinematic.safety`` an :class:`ilcrot.SafetyEnvelope`, ``servo.q1`` .. ``servo.q4`` are
 :class:`ilcrot.servo.ServoParams` and ``dynamic.algorithm`` a
 :class:`ilcrot.dynamic.DynamicILCConfig`.
 """
@@ -23,6 +23,7 @@ from typing import Any, Literal
 from ilcrot.config import from_dict, load_toml, param, to_dict, to_toml
 from ilcrot.dynamic import DynamicILCConfig
 from ilcrot.kinematic import KinematicAlgorithm, KinematicGrid
+from ilcrot.safety import SafetyEnvelope
 from ilcrot.robot import IRISS_TIP_DISTANCE_MM, IrissErrors, Robot
 from ilcrot.servo import ServoParams, iriss_servos
 
@@ -93,6 +94,7 @@ class KinematicScenario:
     repeats: int = param(5, doc="repetitions of the roll measured before and after ILC (the paper's Fig. 5: 5)", min=1, max=20)
     grid: KinematicGrid = param(KinematicGrid(), doc="roll angles and insertion depths of the grid")
     algorithm: KinematicAlgorithm = param(KinematicAlgorithm(), doc="learning gain, Jacobian, damping, averaging")
+    safety: SafetyEnvelope = param(SafetyEnvelope(), doc="joint limits, trust region, measurement gates, divergence")
 
 
 @dataclass(frozen=True)

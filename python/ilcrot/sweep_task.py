@@ -121,7 +121,8 @@ def draw(
         ``noise_seed``; ``q<j>_delay_ms``, ``q<j>_freq_hz`` (the drawn servos);
         ``kin_start_peak_um``, ``kin_start_rms_um``, ``kin_final_rms_um``,
         ``kin_final_peak_um``, ``kin_final_true_rms_um``, ``kin_iterations_to_25um``,
-        ``kin_iterations_to_30um`` (-1: never), ``kin_converged`` (no convergence violation);
+        ``kin_iterations_to_30um`` (-1: never), ``kin_converged`` (no convergence violation),
+        ``kin_safety_decisions`` (decisions of the safety envelope), ``kin_stopped`` (it stopped the run);
         ``dyn_q<j>_start``, ``dyn_q<j>_final`` (max tracking error); ``dyn_iterations_to_paper``
         (first iteration with q4 ≤ 1° and q1, q2 ≤ 0.1°, -1: never); ``dyn_feasible``,
         ``dyn_converged`` (the convergence certificate); ``warnings`` (how many the run gave).
@@ -154,7 +155,7 @@ def draw(
         else:
             sensor = DirectSensor(truth, noise_um=sc.oct.direct_noise_um, seed=sc.seed)
         problem = KinematicProblem(nominal, sensor, grid=sc.kinematic.grid, home=home, truth=truth)
-        run = KinematicILC(problem, sc.kinematic.algorithm).run(k_iter)
+        run = KinematicILC(problem, sc.kinematic.algorithm, sc.kinematic.safety).run(k_iter)
         q_ref = fast_trajectory(run, sc)
         fs = sc.trajectory.fs_hz
         servo = SimulatedServo(sc.servo.params(), fs_hz=fs, seed=sc.seed + sc.servo.seed_offset)
@@ -169,6 +170,8 @@ def draw(
     for t in KINEMATIC_THRESHOLDS_UM:
         row[f"kin_iterations_to_{t:g}um"] = _first(run.rms_um, lambda v, t=t: v <= t)
     row["kin_converged"] = not run.convergence_violated
+    row["kin_safety_decisions"] = len(run.decisions)
+    row["kin_stopped"] = run.stopped
     err = dres.max_error_display()  # (iterations + 1, joints), deg / mm
     names = list(dres.names)
     for j, n in enumerate(names):

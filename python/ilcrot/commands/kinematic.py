@@ -77,10 +77,21 @@ def _open_state(args: argparse.Namespace) -> Any:
     return store
 
 
+def _um(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:.1f}"
+
+
 def run(args: argparse.Namespace) -> int:
     """Run the loop; JSON to --json or stdout, progress on stderr."""
     import ilcrot
-    from ilcrot.kinematic import ConvergenceWarning, KinematicAlgorithm, KinematicGrid, KinematicILC, KinematicProblem
+    from ilcrot.kinematic import (
+        ConvergenceWarning,
+        KinematicAlgorithm,
+        KinematicGrid,
+        KinematicILC,
+        KinematicProblem,
+        SafetyWarning,
+    )
     from ilcrot.sensors import DirectSensor, SimulatedOct
 
     if args.iterations < 0:
@@ -114,6 +125,7 @@ def run(args: argparse.Namespace) -> int:
           f"gain {args.gain}, {args.iterations} iterations", file=sys.stderr)
     with warnings.catch_warnings():
         warnings.simplefilter("always", ConvergenceWarning)
+        warnings.simplefilter("always", SafetyWarning)
         warnings.showwarning = lambda msg, cat, *a, **k: print(f"warning: {msg}", file=sys.stderr)
         result = KinematicILC(problem, algorithm).run(
             args.iterations, progress=sys.stderr, state=store, resume=args.resume is not None
@@ -126,5 +138,8 @@ def run(args: argparse.Namespace) -> int:
     else:
         with open(args.json, "w", encoding="utf-8") as fh:
             fh.write(text + "\n")
-    print(f"kinematic ILC: rms {out['rms_um'][0]:.1f} -> {out['rms_um'][-1]:.1f} um in {result.elapsed_s:.1f} s", file=sys.stderr)
+    counts = {k: v for k, v in result.decision_counts().items() if v}
+    print(f"kinematic ILC: rms {_um(out['rms_um'][0])} -> {_um(out['rms_um'][-1])} um in {result.elapsed_s:.1f} s"
+          + (f"; safety: {', '.join(f'{k} {v}' for k, v in counts.items())}" if counts else "")
+          + (f"; STOPPED: {result.stop_reason}" if result.stopped else ""), file=sys.stderr)
     return 0

@@ -1,0 +1,200 @@
+"""Gated measurement rounds of the kinematic ILC (the measuring half of the safety envelope).
+
+A round measures every corrected grid point (and, in round 0, the reference column). Each scan
+is checked before it is used (:mod:`ilcrot.safety` explains the gates):
+
+* a lost scan (the sensor raises ``ToolNotFound`` / ``ScanRejected``) is taken again;
+* a scan farther than k·σ from its prediction (the last accepted tip plus the predicted
+  motion) is taken again;
+* after the round, each depth's tips are fitted smoothly over roll; a point off the fit by
+  more than k·σ is scanned again against the fit;
+* a point with no consistent scan in ``max_attempts`` tries is *skipped* (never applied): if
+  its rejected scans agree with one another the plant really is there (a model mismatch, not
+  a bad scan), and that position is *held* as the next round's prediction.
+
+Every such step is a :class:`~ilcrot.safety.Decision`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ilcrot.safety import Decision, SafetyEnvelope, row_fit
+from ilcrot.sensors import ScanRejected
+
+__all__ = ["GatedSensor", "RoundResult"]
+
+
+def _lost_types() -> tuple[type[BaseException], ...]:
+    from ilcrot.oct import ToolNotFound
+
+    return (ToolNotFound, ScanRejected)
+
+
+@dataclass
+class RoundResult:
+    """One round: accepted tips (NaN where skipped) and held positions (NaN where none), both
+    (n_depth, n_roll, 3) mm; the reference column holds the reference."""
+
+    tips: NDArray[np.float64]
+    held: NDArray[np.float64]
+
+
+@dataclass
+class GatedSensor:
+    """Takes the scans of a run through the gates; appends its decisions to ``decisions``."""
+
+    sensor: Any
+    envelope: SafetyEnvelope
+    noise_mm: float
+    decisions: list[Decision] = field(default_factory=list)
+
+    def reading(self, q: NDArray[np.float64], where: tuple[int, int, int]) -> NDArray[np.float64] | None:
+        """One scan, or None (recorded) if the sensor lost the tool."""
+        try:
+            tip = np.asarray(self.sensor.measure(q), dtype=np.float64)
+        except _lost_types() as exc:
+            self.decisions.append(Decision(where[0], "lost_scan", where[1], where[2], f"scanned again: {exc}"))
+            return None
+        if tip.shape != (3,) or not np.isfinite(tip).all():
+            raise ValueError(f"sensor: measure(q) must return 3 finite values (mm), got {tip!r}")
+        return tip
+
+    def point(
+        self,
+        q: NDArray[np.float64],
+        averages: int,
+        where: tuple[int, int, int],
+        pred: NDArray[np.float64] | None = None,
+        sigma: float = math.inf,
+        gate: str = "prediction",
+    ) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
+        """The mean of ``averages`` scans within ``gate_sigma``·``sigma`` of ``pred`` (any scan
+        when ``pred`` is None); ``(None, held)`` when they do not come in ``max_attempts``·
+        ``averages`` tries (``held``: the mean of rejected scans that agree with one another)."""
+        env = self.envelope
+        accepted: list[NDArray[np.float64]] = []
+        rejected: list[NDArray[np.float64]] = []
+        tries = 0
+        while len(accepted) < averages and tries < env.max_attempts * averages:
+            tries += 1
+            r = self.reading(q, where)
+            if r is None:
+                continue
+            if pred is None:
+                accepted.append(r)
+                continue
+            dist = float(np.linalg.norm(r - pred))
+            if dist <= env.gate_sigma * sigma:
+                accepted.append(r)
+            else:
+                rejected.append(r)
+                self.decisions.append(
+                    Decision(where[0], "gated", where[1], where[2],
+                             f"scan {dist * 1e3:.1f} um from the {gate} (gate {env.gate_sigma:g} sigma = "
+                             f"{env.gate_sigma * sigma * 1e3:.1f} um): scanned again")
+                )
+        if len(accepted) == averages:
+            return np.mean(accepted, axis=0), None
+        held = self._consistent(rejected)
+        if held is not None:
+            self.decisions.append(
+                Decision(where[0], "held", where[1], where[2],
+                         f"{len(rejected)} scans agree with each other but lie {np.linalg.norm(held - pred) * 1e3:.1f} um "
+                         f"from the {gate}: not applied; held as next round's prediction")
+            )
+        else:
+            self.decisions.append(
+                Decision(where[0], "skipped", where[1], where[2],
+                         f"no consistent scan in {tries} tries ({len(rejected)} gated): joints kept this round")
+            )
+        return None, held
+
+    def _consistent(self, scans: list[NDArray[np.float64]]) -> NDArray[np.float64] | None:
+        if len(scans) < 2:
+            return None
+        s = np.asarray(scans)
+        med = np.median(s, axis=0)
+        close = np.linalg.norm(s - med, axis=1) <= self.envelope.gate_sigma * self.noise_mm * math.sqrt(2.0)
+        return s[close].mean(axis=0) if close.sum() >= max(2, (len(scans) + 1) // 2) else None
+
+    def reference(self, q: NDArray[np.float64], averages: int, where: tuple[int, int, int]) -> NDArray[np.float64] | None:
+        """The reference tip: the mean of ``max(averages, 2)`` scans that agree with their median
+        (a bad one is replaced by another), or None if they do not come in ``max_attempts`` times
+        as many tries."""
+        need = max(averages, 2)
+        scans: list[NDArray[np.float64]] = []
+        tol = self.envelope.gate_sigma * self.noise_mm * math.sqrt(2.0)
+        for _ in range(self.envelope.max_attempts * need):
+            r = self.reading(q, where)
+            if r is None:
+                continue
+            scans.append(r)
+            if len(scans) < need:
+                continue
+            s = np.asarray(scans)
+            close = np.linalg.norm(s - np.median(s, axis=0), axis=1) <= tol
+            if close.sum() >= need:
+                if not close.all():
+                    self.decisions.append(Decision(where[0], "gated", where[1], where[2],
+                                                   f"{int((~close).sum())} reference scans disagree with the others: replaced"))
+                return s[close][:need].mean(axis=0)
+        self.decisions.append(Decision(where[0], "skipped", where[1], where[2],
+                                       f"no {need} consistent reference scans in {self.envelope.max_attempts * need} tries"))
+        return None
+
+    def round(
+        self,
+        k: int,
+        q: NDArray[np.float64],
+        reference: NDArray[np.float64],
+        roll_rad: NDArray[np.float64],
+        averages: int,
+        pred: NDArray[np.float64] | None,
+        pred_sigma: NDArray[np.float64] | None,
+    ) -> RoundResult:
+        """Measure round ``k`` of the table ``q`` (nd, nr, 4) through both gates; ``pred`` and
+        ``pred_sigma`` ((nd·(nr−1), 3) and (nd·(nr−1),), NaN where there is none) predict each
+        corrected point."""
+        nd, nr = q.shape[:2]
+        tips = np.full((nd, nr, 3), np.nan)
+        held = np.full((nd, nr, 3), np.nan)
+        tips[:, 0] = reference
+        for i in range(nd):
+            if not np.isfinite(reference[i]).all():
+                continue  # no reference for this depth (recorded when it was measured): nothing to learn
+            for j in range(1, nr):
+                p = i * (nr - 1) + j - 1
+                has = pred is not None and pred_sigma is not None and bool(np.isfinite(pred[p]).all())
+                t, h = self.point(q[i, j], averages, (k, i, j),
+                                  pred[p] if has and pred is not None else None,
+                                  float(pred_sigma[p]) if has and pred_sigma is not None else math.inf)
+                if t is not None:
+                    tips[i, j] = t
+                if h is not None:
+                    held[i, j] = h
+        noise_avg = self.noise_mm / math.sqrt(averages)
+        for i in range(nd):
+            valid = np.isfinite(tips[i]).all(axis=1)
+            fit = row_fit(roll_rad, tips[i], valid, noise_avg)
+            if fit is None:
+                continue
+            values, sigma = fit
+            off = np.linalg.norm(np.nan_to_num(tips[i] - values), axis=1)
+            for j in np.flatnonzero(valid & (off > self.envelope.gate_sigma * sigma)):
+                if j == 0:
+                    continue  # the reference was checked scan against scan
+                self.decisions.append(
+                    Decision(k, "gated", i, int(j), f"tip {off[j] * 1e3:.1f} um off the row's smooth fit over roll "
+                             f"(gate {self.envelope.gate_sigma:g} sigma = {self.envelope.gate_sigma * sigma * 1e3:.1f} um): scanned again")
+                )
+                t, h = self.point(q[i, j], averages, (k, i, int(j)), values[j], math.hypot(sigma, self.noise_mm), gate="row fit")
+                tips[i, j] = np.nan if t is None else t
+                if h is not None:
+                    held[i, j] = h
+        return RoundResult(tips, held)

@@ -1,0 +1,298 @@
+"""The safety envelope of the kinematic ILC: what it may command and which measurements it may
+learn from.
+
+The ILC commands a needle inside an eye from measurements that can be wrong. Around every
+update of :class:`ilcrot.KinematicILC` the envelope enforces:
+
+* **Joint limits**: the uncorrected grid must lie inside ``joint_min`` .. ``joint_max`` (the
+  run refuses to start otherwise), and every corrected joint is clipped into them.
+* **A trust region**: each update's δq is scaled (its direction kept) so that no joint moves
+  more than ``max_step`` and the predicted tip motion ``‖J*·δq‖`` stays within
+  ``max_tip_step_mm``; a clip at a limit is followed by the same bound on the tip motion.
+* **Measurement gating**: a scan is compared with its prediction: the last accepted tip plus
+  the predicted motion ``J*·δq`` (rounds after the first), with σ² = σ_n²(1 + 1/a) +
+  (ε·‖J*·δq‖)², and the row's smooth fit over roll (every round; the tip traces a smooth
+  curve in roll, a circle for rigid errors). A scan farther than ``gate_sigma``·σ from either is
+  re-measured; if no consistent scan comes in ``max_attempts`` tries, the grid point is skipped
+  this round (its joints kept), never applied. Lost scans (``ToolNotFound``, ``ScanRejected``)
+  are retried the same way.
+* **Divergence**: an RMS error that grows by more than ``divergence_ratio`` above the noise
+  halves the learning gain; growing again after ``max_halvings`` halvings stops the run.
+* **Unresponsive points**: a grid point whose measured motion is less than half the predicted
+  one twice running (a joint that saturates, a tool that slipped) is frozen and reported.
+
+Every decision is a :class:`Decision` in the run's history (``KinematicRun.decisions``), its
+JSON and the demo's report.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ilcrot.servo import iriss_servos
+
+__all__ = ["ACTIONS", "Decision", "EnvelopeError", "SafetyEnvelope", "describe_safety", "limit_step", "row_fit"]
+
+_SERVOS = iriss_servos()
+
+#: Every action a :class:`Decision` can record.
+ACTIONS = (
+    "lost_scan",  # the sensor found no tool (ToolNotFound / ScanRejected): scanned again
+    "gated",  # a scan beyond gate_sigma·σ of its prediction: scanned again
+    "skipped",  # no consistent scan in max_attempts: the point keeps its joints this round
+    "held",  # repeated scans agree with each other but not with the prediction: held one round
+    "trust_region",  # an update scaled into the trust region
+    "joint_limit",  # an update clipped at a joint limit
+    "unresponsive",  # a point that does not move as commanded: frozen
+    "gain_halved",  # the error grew: learning gain halved
+    "stopped",  # the error kept growing (or nothing could be measured): the run stopped
+)
+
+
+class EnvelopeError(ValueError):
+    """The run cannot start inside the envelope (e.g. the grid leaves the joint limits)."""
+
+
+def _tuple(name: str, value: Any, n: int, *, inf_ok: bool = False) -> tuple[float, ...]:
+    arr = np.asarray(value)
+    bad = np.isnan(arr).any() if inf_ok and arr.dtype.kind == "f" else not np.isfinite(arr).all() if arr.dtype.kind in "iuf" else True
+    if arr.dtype.kind not in "iuf" or arr.shape != (n,) or bad:
+        raise ValueError(f"{name}: expected {n} {'numbers (±inf allowed)' if inf_ok else 'finite numbers'}, got {value!r}")
+    return tuple(float(v) for v in arr)
+
+
+def _positive(name: str, value: Any, *, lo: float = 0.0, integer: bool = False) -> None:
+    kinds = (int, np.integer) if integer else (int, float, np.integer, np.floating)
+    if isinstance(value, bool) or not isinstance(value, kinds):
+        raise TypeError(f"{name}: expected {'an int' if integer else 'a real number'}, got {value!r}")
+    if not math.isfinite(float(value)) or value <= lo:
+        raise ValueError(f"{name}: expected a finite number > {lo}, got {value!r}")
+
+
+@dataclass(frozen=True)
+class SafetyEnvelope:
+    """Limits and gates around the kinematic ILC (see the module docs).
+
+    Attributes
+    ----------
+    joint_min, joint_max : tuple of 4 float
+        Joint limits (rad, rad, mm, rad); default the IRISS servos' position limits (±inf: no
+        limit, for a robot other than IRISS).
+    max_step : tuple of 3 float
+        Largest change of q1, q2 (rad) and q3 (mm) in one update.
+    max_tip_step_mm : float
+        Largest predicted tip motion in one update, mm.
+    gate_sigma : float
+        k of the k·σ measurement gate.
+    model_uncertainty : float
+        ε: relative error of a predicted tip motion (the Jacobian's uncertainty).
+    max_attempts : int
+        Scans per grid point (per averaged scan) before it is skipped for the round.
+    divergence_ratio : float
+        RMS growth from one round to the next that counts as divergence.
+    max_halvings : int
+        Learning-gain halvings before a still-growing error stops the run.
+    unresponsive_ratio : float
+        A point whose measured motion is below this fraction of the predicted one twice running
+        is frozen.
+    """
+
+    joint_min: tuple[float, float, float, float] = tuple(s.position_min for s in _SERVOS)  # type: ignore[assignment]
+    joint_max: tuple[float, float, float, float] = tuple(s.position_max for s in _SERVOS)  # type: ignore[assignment]
+    max_step: tuple[float, float, float] = (math.radians(5.0), math.radians(5.0), 2.0)
+    max_tip_step_mm: float = 2.0
+    gate_sigma: float = 4.0
+    model_uncertainty: float = 0.3
+    max_attempts: int = 4
+    divergence_ratio: float = 1.2
+    max_halvings: int = 2
+    unresponsive_ratio: float = 0.5
+
+    def __post_init__(self) -> None:
+        lo = _tuple("joint_min", self.joint_min, 4, inf_ok=True)
+        hi = _tuple("joint_max", self.joint_max, 4, inf_ok=True)
+        if any(a >= b for a, b in zip(lo, hi)):
+            raise ValueError(f"joint_max: expected every limit above joint_min {lo}, got {hi}")
+        step = _tuple("max_step", self.max_step, 3)
+        if min(step) <= 0:
+            raise ValueError(f"max_step: expected 3 positive steps (rad, rad, mm), got {step}")
+        object.__setattr__(self, "joint_min", lo)
+        object.__setattr__(self, "joint_max", hi)
+        object.__setattr__(self, "max_step", step)
+        _positive("max_tip_step_mm", self.max_tip_step_mm)
+        _positive("gate_sigma", self.gate_sigma)
+        _positive("model_uncertainty", self.model_uncertainty, lo=-1e-300)
+        _positive("max_attempts", self.max_attempts, integer=True)
+        _positive("divergence_ratio", self.divergence_ratio, lo=1.0)
+        if isinstance(self.max_halvings, bool) or not isinstance(self.max_halvings, (int, np.integer)) or self.max_halvings < 0:
+            raise ValueError(f"max_halvings: expected an int >= 0, got {self.max_halvings!r}")
+        _positive("unresponsive_ratio", self.unresponsive_ratio)
+        if self.unresponsive_ratio >= 1.0:
+            raise ValueError(f"unresponsive_ratio: expected a fraction in (0, 1), got {self.unresponsive_ratio!r}")
+
+    def check_table(self, q: NDArray[np.float64]) -> None:
+        """Raise :class:`EnvelopeError` if any joint of the table ``q`` (..., 4) is outside the limits."""
+        lo, hi = np.asarray(self.joint_min), np.asarray(self.joint_max)
+        bad = (q < lo) | (q > hi)
+        if bad.any():
+            idx = np.argwhere(bad)[0]
+            j = int(idx[-1])
+            raise EnvelopeError(
+                f"grid: joint q{j + 1} = {q[tuple(idx)]:.6g} at grid point {tuple(int(i) for i in idx[:-1])} is outside "
+                f"the safety envelope [{lo[j]:.6g}, {hi[j]:.6g}]; move home or the grid inside joint_min..joint_max"
+            )
+
+    def inside(self, q: NDArray[np.float64], q_prev: NDArray[np.float64], jac: NDArray[np.float64], *, tol: float = 1e-9) -> NDArray[np.bool_]:
+        """Per pose: whether moving from ``q_prev`` to ``q`` (m, 4) respects the limits and the
+        trust region (``jac`` (m, 3, 3): the tip Jacobian over q1..q3 used to predict it)."""
+        lo, hi = np.asarray(self.joint_min), np.asarray(self.joint_max)
+        dq = (q - q_prev)[:, :3]
+        tip = np.linalg.norm(np.einsum("mij,mj->mi", jac, dq), axis=1)
+        return (
+            ((q >= lo - tol) & (q <= hi + tol)).all(axis=1)
+            & (np.abs(dq) <= np.asarray(self.max_step) * (1 + tol) + tol).all(axis=1)
+            & (tip <= self.max_tip_step_mm * (1 + tol) + tol)
+            & (np.abs(q - q_prev)[:, 3] <= tol)
+        )
+
+
+@dataclass(frozen=True)
+class Decision:
+    """One decision of the envelope: in iteration (measurement round or update) ``iteration``,
+    ``action`` (one of :data:`ACTIONS`) at grid point (``depth_index``, ``roll_index``) or
+    for the whole grid (None), with a sentence saying why."""
+
+    iteration: int
+    action: str
+    depth_index: int | None
+    roll_index: int | None
+    detail: str
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-ready."""
+        return {
+            "iteration": self.iteration,
+            "action": self.action,
+            "depth_index": self.depth_index,
+            "roll_index": self.roll_index,
+            "detail": self.detail,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict[str, Any]) -> Decision:
+        """Inverse of :meth:`as_dict` (for ``--resume``)."""
+        di, ri = d.get("depth_index"), d.get("roll_index")
+        return cls(int(d["iteration"]), str(d["action"]), None if di is None else int(di), None if ri is None else int(ri), str(d["detail"]))
+
+
+def limit_step(
+    q: NDArray[np.float64], q_new: NDArray[np.float64], jac: NDArray[np.float64], envelope: SafetyEnvelope
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """Bring the update ``q`` → ``q_new`` (m, 4) inside the envelope.
+
+    δq over q1..q3 is first scaled by s ≤ 1 so that ``|δq_j| ≤ max_step_j`` and
+    ``‖jac·δq‖ ≤ max_tip_step_mm`` (``jac`` (m, 3, 3)); the result is clipped to the joint
+    limits and, since a clip can turn the step, scaled again to the tip bound (towards ``q``,
+    which is inside the limits, so the limits still hold). q4 is never changed.
+
+    Returns
+    -------
+    q_safe : (m, 4) ndarray
+    scale : (m,) ndarray
+        The trust-region scale of each step (1: untouched).
+    clipped : (m,) bool ndarray
+        Steps clipped at a joint limit.
+    """
+    lo, hi = np.asarray(envelope.joint_min), np.asarray(envelope.joint_max)
+    dq = (q_new - q)[:, :3]
+    step = np.asarray(envelope.max_step)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_joint = np.min(np.where(np.abs(dq) > 0, step / np.abs(dq), np.inf), axis=1)
+        tip = np.linalg.norm(np.einsum("mij,mj->mi", jac, dq), axis=1)
+        s_tip = np.where(tip > 0, envelope.max_tip_step_mm / tip, np.inf)
+    scale = np.minimum(1.0, np.minimum(s_joint, s_tip))
+    out = q.copy()
+    out[:, :3] = q[:, :3] + scale[:, None] * dq
+    clipped_q = np.clip(out, lo, hi)
+    clipped = (clipped_q != out).any(axis=1)
+    dq2 = (clipped_q - q)[:, :3]
+    tip2 = np.linalg.norm(np.einsum("mij,mj->mi", jac, dq2), axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s2 = np.where(tip2 > envelope.max_tip_step_mm, envelope.max_tip_step_mm / tip2, 1.0)
+    out[:, :3] = q[:, :3] + s2[:, None] * dq2
+    out[:, 3] = q[:, 3]
+    return out, scale * np.where(s2 < 1.0, s2, 1.0), clipped
+
+
+def row_fit(roll_rad: NDArray[np.float64], tips: NDArray[np.float64], valid: NDArray[np.bool_], noise_mm: float) -> tuple[NDArray[np.float64], float] | None:
+    """Robust smooth fit of one depth's tips over roll, the prediction of the row gate.
+
+    A tool turned about a fixed axis puts its tip on a circle, a first harmonic in roll; the
+    fit takes harmonics up to the second (the first only, or a constant, when the row has too
+    few points), by least squares with points beyond 4·σ of the fit dropped and refitted
+    (σ = max(``noise_mm``, 1.4826·MAD)), so a few outliers do not bend it.
+
+    Parameters
+    ----------
+    roll_rad : (n,) ndarray
+    tips : (n, 3) ndarray
+        Tips (NaN rows allowed where not ``valid``).
+    valid : (n,) bool ndarray
+    noise_mm : float
+        Measurement noise per axis, the floor of σ.
+
+    Returns
+    -------
+    (fit (n, 3), sigma) or None
+        The fit at every roll and the per-axis σ of the residuals; None when fewer than four
+        valid points are left (no gate from the row then).
+    """
+    n_ok = int(valid.sum())
+    if n_ok < 4:
+        return None
+    harmonics = 2 if n_ok >= 11 else (1 if n_ok >= 6 else 0)
+    basis = [np.ones_like(roll_rad)]
+    for h in range(1, harmonics + 1):
+        basis += [np.cos(h * roll_rad), np.sin(h * roll_rad)]
+    b = np.column_stack(basis)
+    use = valid.copy()
+    sigma = noise_mm
+    fit = np.zeros_like(tips)
+    for _ in range(4):
+        coef, *_ = np.linalg.lstsq(b[use], tips[use], rcond=None)
+        fit = b @ coef
+        resid = np.where(valid[:, None], tips - fit, np.nan)
+        sigma = max(noise_mm, 1.4826 * float(np.nanmedian(np.abs(resid[use]))))
+        new_use = valid & (np.linalg.norm(np.nan_to_num(resid), axis=1) <= 4.0 * sigma)
+        if int(new_use.sum()) < b.shape[1] + 1 or (new_use == use).all():
+            break
+        use = new_use
+    return fit, sigma
+
+
+def describe_safety(summary: dict[str, Any], *, listed: int = 12) -> str:
+    """Markdown lines for a report from ``KinematicRun.safety_summary()``: the counts of each
+    action, the gains, the largest predicted tip step, frozen points, the stop, and the first
+    ``listed`` decisions."""
+    counts = {k: v for k, v in summary["counts"].items() if v}
+    gains = ", ".join(f"{g:g}" for g in summary["learning_gain"]) or "none (no update)"
+    steps = ", ".join(f"{t * 1e3:.1f}" for t in summary["tip_step_max_mm"]) or "none"
+    lines = [
+        "- decisions: " + (", ".join(f"{k} {v}" for k, v in counts.items()) if counts else "none needed"),
+        f"- learning gain per update: {gains}",
+        f"- largest predicted tip step per update: {steps} µm",
+        f"- points skipped per round: {', '.join(str(n) for n in summary['skipped_points'])}",
+        f"- frozen (unresponsive) points: {len(summary['frozen_points']) or 'none'}",
+        f"- stopped: {summary['stopped'] or 'no, every iteration ran'}",
+    ]
+    for d in summary["decisions"][:listed]:
+        where = "" if d["depth_index"] is None else f" at (depth {d['depth_index']}, roll {d['roll_index']})"
+        lines.append(f"  - iteration {d['iteration']}{where}: {d['action']}: {d['detail']}")
+    if len(summary["decisions"]) > listed:
+        lines.append(f"  - ... {len(summary['decisions']) - listed} more in results.json")
+    return "\n".join(lines)
