@@ -178,7 +178,8 @@ class GatedSensor:
                     tips[i, j] = t
                 if h is not None:
                     held[i, j] = h
-        noise_avg = self.noise_mm / math.sqrt(averages)
+        # after an update the tip carries the noise of the scan that commanded it as well
+        noise_avg = self.noise_mm * math.sqrt(2.0 / averages)
         for i in range(nd):
             valid = np.isfinite(tips[i]).all(axis=1)
             fit = row_fit(roll_rad, tips[i], valid, noise_avg)
