@@ -11,12 +11,17 @@ import numpy as np
 import pytest
 
 import ilcrot
-from ilcrot.fault_scenarios import DEFAULT_RUN_SCANS, SATURATION_Q1_RAD, fault_scenario, fault_scenarios
+from ilcrot.fault_scenarios import (
+    DEFAULT_RUN_SCANS,
+    SATURATION_Q1_RAD,
+    SINGULAR_Q2_MIN_RAD,
+    fault_scenario,
+    fault_scenarios,
+)
 from ilcrot.faults import FaultPlan, FaultySensor
 from ilcrot.kinematic import KinematicILC, KinematicProblem
 from ilcrot.oct import ToolNotFound, register
 from ilcrot.sensors import DirectSensor, ScanRejected, TipSensor
-from ilcrot.servo import iriss_servos
 
 TRUTH = ilcrot.Robot.iriss(ilcrot.IrissErrors.default())
 NOMINAL = ilcrot.Robot.iriss()
@@ -247,18 +252,18 @@ def test_every_scenario_is_a_seeded_plan_with_an_optional_home() -> None:
         fault_scenario("gremlins")
 
 
-def test_the_singular_home_is_the_nearest_to_the_yaw_singularity_the_limits_allow() -> None:
-    lo, hi = iriss_servos()[1].position_min, iriss_servos()[1].position_max
-    _, home = fault_scenario("singular", 0)
-    assert home is not None and lo < home[1] < lo + math.radians(4.0)
+def test_the_singular_home_is_1_to_3_degrees_from_the_yaw_singularity() -> None:
+    homes = [fault_scenario("singular", seed)[1] for seed in range(20)]
+    assert all(h is not None and math.radians(1.0) <= h[1] <= math.radians(3.0) for h in homes)
+    assert all(h is not None and h[1] > SINGULAR_Q2_MIN_RAD for h in homes)
 
     def cond2(q: np.ndarray) -> float:  # yaw and pitch columns: both mm/rad
         return float(np.linalg.cond(np.asarray(NOMINAL.jacobian(q))[:, :2]))
 
+    home = homes[0]
+    assert home is not None
     assert cond2(home) == pytest.approx(1.0 / math.sin(home[1]), rel=1e-9)
-    assert cond2(home) > 2.5 * cond2(HOME)
-    worst = max(cond2(np.array([0.0, q2, 0.0, 0.0])) for q2 in np.linspace(lo, hi, 91))
-    assert worst == pytest.approx(1.0 / math.sin(lo), rel=1e-9)
+    assert cond2(home) > 15 * cond2(HOME)
 
 
 def test_the_saturation_bound_leaves_part_of_the_needed_yaw_correction_out_of_reach() -> None:
@@ -295,4 +300,6 @@ def test_a_kinematic_run_stopped_and_resumed_sees_the_fault_stream_an_uninterrup
     assert resumed.violations == full.violations
     assert resumed_sensor.injected == full_sensor.injected and len(full_sensor.injected) > 0
     np.testing.assert_array_equal(resumed_sensor.commands, full_sensor.commands)
-    assert len(full_sensor.commands) == 2 * 2 + 5 * 2 * 4  # reference (2 scans per depth), then 5 rounds
+    # reference (2 scans per depth), then 5 rounds, plus the safety envelope's re-scans
+    assert len(full_sensor.commands) > 2 * 2 + 5 * 2 * 4
+    assert resumed.decisions == full.decisions and resumed.decision_counts()["gated"] > 0

@@ -17,12 +17,12 @@ from numpy.typing import NDArray
 
 from ilcrot.faults import FAULT_STREAM_TAG, FaultPlan, _int
 from ilcrot.robot import IRISS_HOME
-from ilcrot.servo import iriss_servos
 
 __all__ = [
     "DEFAULT_RUN_SCANS",
     "SATURATION_Q1_RAD",
-    "SINGULAR_Q2_MARGIN_DEG",
+    "SINGULAR_Q2_DEG",
+    "SINGULAR_Q2_MIN_RAD",
     "ScenarioFn",
     "fault_scenario",
     "fault_scenarios",
@@ -40,9 +40,12 @@ ScenarioFn = Callable[[int], tuple[FaultPlan, NDArray[np.float64] | None]]
 #: (the measured RMS stalls near 90 µm while the commanded q1 winds up by ~10 mrad a round).
 SATURATION_Q1_RAD = 0.010
 
-#: Margin (deg) of the singular home above the lower pitch limit: the default true robot's
-#: converged table lowers q2 by up to 2.4°, so every command stays inside the servo limits.
-SINGULAR_Q2_MARGIN_DEG = 3.0
+#: Range (deg) of the singular scenario's home pitch, 1-3° from the yaw singularity at q2 = 0.
+SINGULAR_Q2_DEG = (1.0, 3.0)
+
+#: Lower pitch limit (rad) of the envelope a run from the singular home needs (the IRISS servos
+#: stop at 15°): below every home pitch the scenario draws.
+SINGULAR_Q2_MIN_RAD = math.radians(0.5)
 
 
 def _outliers(seed: int) -> tuple[FaultPlan, None]:
@@ -73,18 +76,19 @@ def _saturated(seed: int) -> tuple[FaultPlan, None]:
 
 
 def _singular(seed: int) -> tuple[FaultPlan, NDArray[np.float64]]:
-    """No sensor fault; the home pitch close to the yaw singularity (q2 = 0) that the servo
-    limits allow: 3-4° above the lower pitch limit (15°), drawn from the seed.
+    """No sensor fault; the home pitch 1-3° (drawn from the seed) from the yaw singularity at
+    q2 = 0, where yaw stops moving the tip.
 
     The yaw column of the tip Jacobian has length ``r sin q2`` against ``r`` for the pitch
-    column (``r``: RCM to tip), so ``cond(J[:, :2]) = 1 / sin q2``: 3.86 at the limit, 3.1-3.2
-    here, 1.15 at the default home. The full ``cond(J[:, :3])`` is ``r`` / (1 mm/mm) whatever
-    q2 is (20 at q3 = 0), a scale, not a singularity.
+    column (``r``: RCM to tip), so ``cond(J[:, :2]) = 1 / sin q2``: 19-57 here, 1.15 at the
+    default home (the full ``cond(J[:, :3])`` is ``r`` / (1 mm/mm) whatever q2 is, a scale, not
+    a singularity). The IRISS servos stop at 15°, so a run from this home needs a wider pitch
+    limit (:data:`SINGULAR_Q2_MIN_RAD`), as a robot that reaches it would have: the yaw
+    corrections it asks for are ``1 / sin q2`` times larger, which the trust region has to hold.
     """
-    q2_min = iriss_servos()[1].position_min
     draw = float(np.random.default_rng([seed, FAULT_STREAM_TAG, 3]).random())
     home = np.array(IRISS_HOME, dtype=np.float64)
-    home[1] = q2_min + math.radians(SINGULAR_Q2_MARGIN_DEG + draw)
+    home[1] = math.radians(SINGULAR_Q2_DEG[0] + draw * (SINGULAR_Q2_DEG[1] - SINGULAR_Q2_DEG[0]))
     return FaultPlan(seed=seed), home
 
 
