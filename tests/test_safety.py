@@ -149,14 +149,24 @@ def test_a_saturated_joint_is_frozen_and_reported() -> None:
     assert (r.q >= np.asarray(safe.joint_min)).all() and (r.q <= np.asarray(safe.joint_max)).all()
 
 
-def test_the_row_fit_sees_through_outliers() -> None:
-    roll = np.radians(np.arange(0, 181, 10.0))
-    tips = np.column_stack([np.cos(roll), np.sin(roll), 0.1 * np.cos(2 * roll)]) * 0.8
-    tips[5] += 1.0
-    fit = row_fit(roll, tips, np.ones(len(roll), bool), 3e-3)
-    assert fit is not None
-    values, sigma = fit
-    assert np.linalg.norm(values[5] - tips[5]) > 0.9 and sigma == pytest.approx(3e-3)
+def test_the_row_fit_sees_through_outliers_even_at_the_end_of_the_arc() -> None:
+    roll = np.radians(np.arange(0, 201, 10.0))
+    # a tip turned about a tilted axis: a circle, each coordinate a first harmonic in roll
+    tilt = np.array([[1.0, 0.0, 0.0], [0.0, np.cos(0.3), -np.sin(0.3)], [0.0, np.sin(0.3), np.cos(0.3)]])
+    tips = np.column_stack([np.cos(roll), np.sin(roll), np.zeros_like(roll)]) @ tilt.T * 0.8 + np.array([1.0, 2.0, 3.0])
+    tips += np.random.default_rng(0).normal(0.0, 3e-3, tips.shape)
+    for bad in (1, 10, 19):
+        t = tips.copy()
+        t[bad] += 1.0
+        t[bad - 1] += np.array([0.0, -0.6, 0.0])
+        fit = row_fit(roll, t, np.ones(len(roll), bool), 3e-3)
+        assert fit is not None
+        pred, sigma = fit
+        off = np.linalg.norm(t - pred, axis=1) / sigma
+        assert off[bad] > 50 and off[bad - 1] > 50, "both outliers stand out"
+        others = np.delete(off, [bad - 1, bad])
+        assert others.max() < 4.0, "and nothing else does"
+        assert (sigma >= 3e-3).all() and (sigma <= 2 * 3e-3 * 3).all()
     assert row_fit(roll[:3], tips[:3], np.ones(3, bool), 3e-3) is None
 
 

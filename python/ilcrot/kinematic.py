@@ -541,15 +541,27 @@ class KinematicILC:
 
     def _check_responsive(self, h: RunHistory, k: int, seen: NDArray[np.float64], noise_mm: float) -> None:
         """Freeze points that moved less than ``unresponsive_ratio`` of the predicted motion
-        after two updates running."""
+        twice running. The motions are summed over the updates since the point last proved
+        responsive, so small steps that each vanish in the noise (a joint creeping against a
+        stop) are caught once they add up; steps within 6 σ of the noise are not counted."""
         motion = h.pred_motion[-1]
         base = h.pred[-1] - motion
-        size = np.linalg.norm(motion, axis=1)
-        big = (size > 10.0 * noise_mm) & np.isfinite(seen).all(axis=1) & ~h.frozen
+        seen_ok = np.isfinite(seen).all(axis=1) & ~h.frozen
+        # steps near the noise are left out: the ratio's spread is ~σ√2/|step|, and such steps
+        # are driven by the noise itself (the noise that commanded them reappears in the motion)
+        add = seen_ok & (np.linalg.norm(motion, axis=1) > 6.0 * noise_mm)
+        h.cum_pred[add] += motion[add]
+        h.cum_meas[add] += (seen - base)[add]
+        size = np.linalg.norm(h.cum_pred, axis=1)
+        # 6 sigma of the measured motion's noise along the predicted one: no false alarm
+        big = (size > 6.0 * noise_mm) & seen_ok
         with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = np.einsum("mi,mi->m", seen - base, motion) / size**2
+            ratio = np.einsum("mi,mi->m", h.cum_meas, h.cum_pred) / size**2
         slow = big & (ratio < self.safety.unresponsive_ratio)
-        h.unresponsive = np.where(slow, h.unresponsive + 1, np.where(big, 0, h.unresponsive))
+        fine = big & ~slow
+        h.unresponsive = np.where(slow, h.unresponsive + 1, np.where(fine, 0, h.unresponsive))
+        h.cum_pred[fine] = 0.0
+        h.cum_meas[fine] = 0.0
         for f in np.flatnonzero((h.unresponsive >= 2) & ~h.frozen):
             h.frozen[f] = True
             i, j = self._where(int(f))
@@ -557,6 +569,15 @@ class KinematicILC:
                 k, "unresponsive", i, j,
                 f"the tip moved {ratio[f]:.2f} of the predicted {size[f] * 1e3:.1f} um twice running (a saturated "
                 "joint or a slipped tool?): frozen at its current joints, not recovered"))
+
+    def _note_unconverged(self, h: RunHistory, k: int, err: NDArray[np.float64], noise_mm: float) -> None:
+        """Name the points whose last measured error is beyond the k·σ gate of a converged point
+        (σ√2 per axis: the noise of the scan and of the one that commanded the last step)."""
+        limit = self.safety.gate_sigma * noise_mm * math.sqrt(2.0)
+        norms = np.linalg.norm(err[:, 1:], axis=2)
+        for i, j in np.argwhere(norms > limit):
+            h.decisions.append(Decision(k, "unconverged", int(i), int(j) + 1,
+                                        f"ends {norms[i, j] * 1e3:.1f} um off (a converged point is within {limit * 1e3:.1f} um)"))
 
     def _envelope_step(self, h: RunHistory, k: int, q: NDArray[np.float64], q_new: NDArray[np.float64],
                        jac: NDArray[np.float64], ok: NDArray[np.bool_], tips: NDArray[np.float64],
@@ -656,6 +677,8 @@ class KinematicILC:
             h.gain = a.learning_gain
             h.unresponsive = np.zeros(m_corr, dtype=np.int64)
             h.frozen = np.zeros(m_corr, dtype=bool)
+            h.cum_pred = np.zeros((m_corr, 3))
+            h.cum_meas = np.zeros((m_corr, 3))
         violations = h.violations
         noise_mm = a.noise_um * 1e-3
         gs = GatedSensor(p.sensor, env, noise_mm, decisions=h.decisions)
@@ -716,14 +739,20 @@ class KinematicILC:
                 tips, err, held = tips_hist[-1], err_hist[-1], h.held[-1]
                 e_flat = err[:, 1:].reshape(-1, 3)
                 norms = np.linalg.norm(e_flat, axis=1)
-                applied = np.isfinite(norms) & ~np.isfinite(held[:, 1:].reshape(-1, 3)).all(axis=1)
+                applied = np.isfinite(norms) & ~np.isfinite(held[:, 1:].reshape(-1, 3)).all(axis=1)  # as it was
                 flat_q = q[:, 1:].reshape(-1, 4)
             else:
+                for i in np.flatnonzero(~np.isfinite(reference).all(axis=1)):
+                    if k > 0:  # a depth whose reference was not measured yet: try again
+                        r = gs.reference(q[i, 0], ref_avg, (k, int(i), 0))
+                        if r is not None:
+                            reference[i] = r
                 pred = h.pred[-1] if h.pred else None
                 pred_sigma = h.pred_sigma[-1] if h.pred_sigma else None
                 measured = gs.round(k, q, reference, grid.roll_rad, a.scan_averages, pred, pred_sigma)
                 held = measured.held
-                applied = np.isfinite(measured.tips[:, 1:]).all(axis=2).ravel()
+                # applied: accepted scans of depths with a reference
+                applied = (np.isfinite(measured.tips[:, 1:]).all(axis=2) & np.isfinite(reference).all(axis=1)[:, None]).ravel()
                 # Where the plant was seen: the accepted tip, else a held one (scans that agree
                 # with each other but not with the prediction: real, but not applied).
                 tips = np.where(np.isfinite(measured.tips).all(axis=2)[:, :, None], measured.tips, held)
@@ -815,6 +844,8 @@ class KinematicILC:
             prev_err_norm = norms
             q = q.copy()
             q[:, 1:] = q_next.reshape(nd, nr - 1, 4)
+
+        self._note_unconverged(h, len(q_hist) - 1, err_hist[-1], noise_mm)  # after the last save
 
         def stack(h: list[NDArray[np.float64]], fill: float) -> NDArray[np.float64]:
             out = np.full((len(h), nd, nr), fill)

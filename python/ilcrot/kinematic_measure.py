@@ -139,7 +139,8 @@ class GatedSensor:
                 continue
             s = np.asarray(scans)
             close = np.linalg.norm(s - np.median(s, axis=0), axis=1) <= tol
-            if close.sum() >= need:
+            # a majority, not any two of many: in a noise burst two scans can agree by chance
+            if close.sum() >= need and 3 * close.sum() >= 2 * len(scans):
                 if not close.all():
                     self.decisions.append(Decision(where[0], "gated", where[1], where[2],
                                                    f"{int((~close).sum())} reference scans disagree with the others: replaced"))
@@ -147,6 +148,19 @@ class GatedSensor:
         self.decisions.append(Decision(where[0], "skipped", where[1], where[2],
                                        f"no {need} consistent reference scans in {self.envelope.max_attempts * need} tries"))
         return None
+
+    def _recheck_reference(self, q: NDArray[np.float64], i: int, reference: NDArray[np.float64],
+                           predicted: NDArray[np.float64], sigma: float, averages: int) -> None:
+        """The reference of depth ``i`` lies off its row's fit: measure it again and keep the
+        new one if it agrees with the fit (else leave the row without a reference)."""
+        off = float(np.linalg.norm(reference[i] - predicted))
+        self.decisions.append(Decision(0, "gated", i, 0, f"reference {off * 1e3:.1f} um off the row's smooth fit: measured again"))
+        again = self.reference(q, 2 * averages, (0, i, 0))
+        if again is not None and np.linalg.norm(again - predicted) <= self.envelope.gate_sigma * math.hypot(sigma, self.noise_mm):
+            reference[i] = again
+        else:
+            reference[i] = np.nan
+            self.decisions.append(Decision(0, "skipped", i, 0, "reference inconsistent with its row: depth not learned this round"))
 
     def round(
         self,
@@ -165,37 +179,87 @@ class GatedSensor:
         tips = np.full((nd, nr, 3), np.nan)
         held = np.full((nd, nr, 3), np.nan)
         tips[:, 0] = reference
+        order: list[tuple[int, int]] = []  # the points in the order they were scanned
+        tight = np.zeros((nd, nr), dtype=bool)  # gated against a prediction as tight as the row's
+        # after an update the tip carries the noise of the scan that commanded it as well
+        noise_avg = self.noise_mm * math.sqrt(2.0 / averages)
         for i in range(nd):
             if not np.isfinite(reference[i]).all():
                 continue  # no reference for this depth (recorded when it was measured): nothing to learn
             for j in range(1, nr):
                 p = i * (nr - 1) + j - 1
                 has = pred is not None and pred_sigma is not None and bool(np.isfinite(pred[p]).all())
-                t, h = self.point(q[i, j], averages, (k, i, j),
-                                  pred[p] if has and pred is not None else None,
-                                  float(pred_sigma[p]) if has and pred_sigma is not None else math.inf)
+                sig = float(pred_sigma[p]) if has and pred_sigma is not None else math.inf
+                t, h = self.point(q[i, j], averages, (k, i, j), pred[p] if has and pred is not None else None, sig)
+                order.append((i, j))
+                tight[i, j] = sig <= 2.0 * math.hypot(noise_avg, self.noise_mm)
                 if t is not None:
                     tips[i, j] = t
                 if h is not None:
                     held[i, j] = h
-        # after an update the tip carries the noise of the scan that commanded it as well
-        noise_avg = self.noise_mm * math.sqrt(2.0 / averages)
+        # The row gate fits the tips themselves before any update (a circle in roll), and after
+        # one the deviations from the predictions: those are smooth in roll (the model's error
+        # times a smooth step) even where some points were held and others moved.
+        base = np.zeros_like(tips)
+        if pred is not None and np.isfinite(pred).any():
+            base[:, 1:] = pred.reshape(nd, nr - 1, 3)
+            base[:, 0] = np.nan  # the reference is not scanned again after round 0
+        dev = tips - base
+        flagged = self._row_flags(dev, roll_rad, noise_avg, np.zeros((nd, nr), dtype=bool))
+        disturbed = self._disturbed(order, flagged, (nd, nr))
+        if disturbed.any():  # refit without the suspect scans where a row has enough others
+            flagged = {**flagged, **self._row_flags(dev, roll_rad, noise_avg, disturbed)}
         for i in range(nd):
+            fit = flagged.get(i)
+            if fit is None:
+                continue
+            values, sigma, off, bad = fit
+            values = values + base[i]
+            for j in np.flatnonzero(bad | disturbed[i]):
+                if j == 0:
+                    if k == 0 and bad[0]:  # before any update the reference may still be measured again
+                        self._recheck_reference(q[i, 0], i, reference, values[0], float(sigma[0]), averages)
+                    continue
+                if not disturbed[i, j] and tight[i, j]:
+                    continue  # its own prediction gated it more tightly than the row can
+                why = ("scanned in a cluster of scans off their rows' fits (a noise burst?)" if disturbed[i, j]
+                       else f"tip {off[j] * 1e3:.1f} um off the row's smooth fit over roll (gate {self.envelope.gate_sigma:g} "
+                            f"sigma = {self.envelope.gate_sigma * sigma[j] * 1e3:.1f} um)")
+                self.decisions.append(Decision(k, "gated", i, int(j), f"{why}: scanned again"))
+                t, h = self.point(q[i, j], averages, (k, i, int(j)), values[j], math.hypot(float(sigma[j]), self.noise_mm), gate="row fit")
+                tips[i, j] = np.nan if t is None else t
+                held[i, j] = np.nan if h is None else h
+        return RoundResult(tips, held)
+
+    def _row_flags(self, tips: NDArray[np.float64], roll_rad: NDArray[np.float64], noise_avg: float,
+                   exclude: NDArray[np.bool_]) -> dict[int, tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]]:
+        """Per depth: the row fit's prediction of each point (without the ``exclude`` points),
+        its σ per point, every point's distance from it and the points beyond ``gate_sigma``·σ."""
+        out = {}
+        for i in range(tips.shape[0]):
             valid = np.isfinite(tips[i]).all(axis=1)
-            fit = row_fit(roll_rad, tips[i], valid, noise_avg)
+            keep = valid & ~exclude[i]
+            # leaving out more than a third of the row would make the fit extrapolate; the
+            # robust fit copes with a third on its own
+            fit = row_fit(roll_rad, tips[i], keep if 3 * keep.sum() >= 2 * valid.sum() else valid, noise_avg)
             if fit is None:
                 continue
             values, sigma = fit
             off = np.linalg.norm(np.nan_to_num(tips[i] - values), axis=1)
-            for j in np.flatnonzero(valid & (off > self.envelope.gate_sigma * sigma)):
-                if j == 0:
-                    continue  # the reference was checked scan against scan
-                self.decisions.append(
-                    Decision(k, "gated", i, int(j), f"tip {off[j] * 1e3:.1f} um off the row's smooth fit over roll "
-                             f"(gate {self.envelope.gate_sigma:g} sigma = {self.envelope.gate_sigma * sigma * 1e3:.1f} um): scanned again")
-                )
-                t, h = self.point(q[i, j], averages, (k, i, int(j)), values[j], math.hypot(sigma, self.noise_mm), gate="row fit")
-                tips[i, j] = np.nan if t is None else t
-                if h is not None:
-                    held[i, j] = h
-        return RoundResult(tips, held)
+            out[i] = (values, sigma, off, valid & (off > self.envelope.gate_sigma * sigma))
+        return out
+
+    @staticmethod
+    def _disturbed(order: list[tuple[int, int]], flagged: dict[int, Any], shape: tuple[int, int],
+                   *, window: int = 8, count: int = 5, margin: int = 4) -> NDArray[np.bool_]:
+        """Points scanned within ``margin`` of a cluster of ``count`` flagged points in
+        ``window`` consecutive scans: the scanner was disturbed there (a noise burst), so the
+        scans that passed in between are suspect too."""
+        out = np.zeros(shape, dtype=bool)
+        hits = [n for n, (i, j) in enumerate(order) if i in flagged and flagged[i][3][j]]
+        for a in range(len(hits)):
+            b = a + count - 1
+            if b < len(hits) and hits[b] - hits[a] < window:
+                for n in range(max(0, hits[a] - margin), min(len(order), hits[b] + margin + 1)):
+                    out[order[n]] = True
+        return out

@@ -10,7 +10,7 @@ a run exactly as if it had never stopped: same arrays, same bits.
 One file per round (a :class:`~ilcrot.state.StateStore` iteration), written atomically:
 
 * arrays: ``q`` (n_depth, n_roll, 4), ``tips`` and ``err`` (n_depth, n_roll, 3) of round k;
-  round 0 also ``reference`` (n_depth, 3); round k ≥ 1 also the update k − 1 that led to it
+  every round also ``reference`` (n_depth, 3), NaN for a depth not measured yet; round k ≥ 1 also the update k − 1 that led to it
   (``contraction``, ``condition``, ``damping``, each (n_depth, n_roll − 1)) and its secant pair
   (``pair_dq``, ``pair_res`` (m, 3), ``pair_ok`` (m,));
 * meta: the round's ``rms_um``, ``max_um``, ``true_rms_um``, ``true_max_um`` (µm; JSON floats
@@ -19,6 +19,7 @@ One file per round (a :class:`~ilcrot.state.StateStore` iteration), written atom
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -74,19 +75,27 @@ class RunHistory:
     halvings: int = 0
     unresponsive: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     frozen: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    cum_pred: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    cum_meas: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
     stop_reason: str | None = None
+
+
+def _json_float(v: float) -> float | str:
+    return v if math.isfinite(v) else "NaN"
 
 
 def save_round(store: StateStore, k: int, history: RunHistory, sensor: Any) -> None:
     """Save round ``k`` (the last in ``history``) and ``sensor.get_state()`` (if it has one:
     a sensor without it is taken to be stateless, as real hardware is)."""
     arrays: dict[str, Any] = {name: getattr(history, name)[-1] for name in _ROUND}
-    if k == 0:
-        arrays["reference"] = history.reference
-    else:
+    arrays["reference"] = history.reference  # every round: a depth's reference may come late
+    if k != 0:
         arrays.update({name: getattr(history, name)[-1] for name in _UPDATE})
     get_state = getattr(sensor, "get_state", None)
-    meta: dict[str, Any] = {name: (getattr(history, name)[-1] if getattr(history, name) else None) for name in _SERIES}
+    # a round nothing could be measured in has NaN statistics: saved as "NaN" (JSON has none)
+    meta: dict[str, Any] = {
+        name: (_json_float(getattr(history, name)[-1]) if getattr(history, name) else None) for name in _SERIES
+    }
     meta["violations"] = list(history.violations)
     meta["safety"] = {
         "decisions": [d.as_dict() for d in history.decisions],
@@ -95,6 +104,8 @@ def save_round(store: StateStore, k: int, history: RunHistory, sensor: Any) -> N
         "halvings": history.halvings,
         "unresponsive": history.unresponsive.tolist(),
         "frozen": history.frozen.tolist(),
+        "cum_pred": history.cum_pred.tolist(),
+        "cum_meas": history.cum_meas.tolist(),
         "stop_reason": history.stop_reason,
     }
     meta["sensor"] = get_state() if callable(get_state) else None
@@ -122,7 +133,7 @@ def load_rounds(store: StateStore, k_max: int, grid_shape: tuple[int, int], sens
     meta: dict[str, Any] = {}
     for i in range(last + 1):
         cp = store.load(i)
-        names = _ROUND + (("reference",) if i == 0 else _UPDATE)
+        names = _ROUND + ("reference",) + (() if i == 0 else _UPDATE)
         absent = [n for n in names if n not in cp.arrays]
         if absent:
             raise StateError(f"{store.directory}: iteration {i} lacks {absent}; not a kinematic ILC state")
@@ -131,8 +142,7 @@ def load_rounds(store: StateStore, k_max: int, grid_shape: tuple[int, int], sens
                 f"{store.directory}: saved on a grid of {cp.arrays['q'].shape[:2]} (depths, rolls), this run's grid "
                 f"is {(nd, nr)}; resume with the grid it was saved with"
             )
-        if i == 0:
-            history.reference = cp.arrays["reference"]
+        history.reference = cp.arrays["reference"]
         for name in names:
             if name != "reference":
                 getattr(history, name).append(cp.arrays[name])
@@ -151,10 +161,13 @@ def load_rounds(store: StateStore, k_max: int, grid_shape: tuple[int, int], sens
         history.halvings = int(safety["halvings"])
         history.unresponsive = np.asarray(safety["unresponsive"], dtype=np.int64)
         history.frozen = np.asarray(safety["frozen"], dtype=bool)
+        history.cum_pred = np.asarray(safety["cum_pred"], dtype=np.float64).reshape(-1, 3)
+        history.cum_meas = np.asarray(safety["cum_meas"], dtype=np.float64).reshape(-1, 3)
         history.stop_reason = None if safety["stop_reason"] is None else str(safety["stop_reason"])
     except (KeyError, TypeError, ValueError) as exc:
         raise StateError(f"{store.directory}: iteration {last}: unreadable safety-envelope record ({exc!r})") from exc
-    if history.frozen.shape != (nd * (nr - 1),) or history.unresponsive.shape != (nd * (nr - 1),):
+    m = nd * (nr - 1)
+    if history.frozen.shape != (m,) or history.unresponsive.shape != (m,) or history.cum_pred.shape != (m, 3):
         raise StateError(f"{store.directory}: iteration {last}: safety record does not fit a grid of {(nd, nr)}")
     sensor_state = meta.get("sensor")
     if sensor_state is not None:

@@ -20,6 +20,8 @@ update of :class:`ilcrot.KinematicILC` the envelope enforces:
   halves the learning gain; growing again after ``max_halvings`` halvings stops the run.
 * **Unresponsive points**: a grid point whose measured motion is less than half the predicted
   one twice running (a joint that saturates, a tool that slipped) is frozen and reported.
+* **Unconverged points**: at the end, every point whose last error is beyond the gate of a
+  converged point (``gate_sigma``·σ√2) is named.
 
 Every decision is a :class:`Decision` in the run's history (``KinematicRun.decisions``), its
 JSON and the demo's report.
@@ -51,6 +53,7 @@ ACTIONS = (
     "unresponsive",  # a point that does not move as commanded: frozen
     "gain_halved",  # the error grew: learning gain halved
     "stopped",  # the error kept growing (or nothing could be measured): the run stopped
+    "unconverged",  # at the end: a point still off by more than a converged one can be
 )
 
 
@@ -229,13 +232,16 @@ def limit_step(
     return out, scale * np.where(s2 < 1.0, s2, 1.0), clipped
 
 
-def row_fit(roll_rad: NDArray[np.float64], tips: NDArray[np.float64], valid: NDArray[np.bool_], noise_mm: float) -> tuple[NDArray[np.float64], float] | None:
+def row_fit(roll_rad: NDArray[np.float64], tips: NDArray[np.float64], valid: NDArray[np.bool_], noise_mm: float) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
     """Robust smooth fit of one depth's tips over roll, the prediction of the row gate.
 
-    A tool turned about a fixed axis puts its tip on a circle, a first harmonic in roll; the
-    fit takes harmonics up to the second (the first only, or a constant, when the row has too
-    few points), by least squares with points beyond 4·σ of the fit dropped and refitted
-    (σ = max(``noise_mm``, 1.4826·MAD)), so a few outliers do not bend it.
+    A tool turned about a fixed axis puts its tip on a circle: each coordinate is a first
+    harmonic in roll, fitted by least squares. Each point is predicted *without itself* (the deleted residual ``r_i / (1 − h_ii)``,
+    ``h`` the hat matrix), so an outlier near the end of a partial arc, where its leverage is
+    high, cannot pull the fit onto itself; the worst point beyond 4 of its own σ is dropped and
+    the fit repeated, up to a third of the row. The base σ is max(``noise_mm``, 1.4826·MAD of the
+    deleted residuals) but at most 2·``noise_mm``: a fit bent by many bad scans must not widen
+    its own gate. A point's σ is the base σ times √(1 + its prediction's leverage).
 
     Parameters
     ----------
@@ -248,31 +254,33 @@ def row_fit(roll_rad: NDArray[np.float64], tips: NDArray[np.float64], valid: NDA
 
     Returns
     -------
-    (fit (n, 3), sigma) or None
-        The fit at every roll and the per-axis σ of the residuals; None when fewer than four
-        valid points are left (no gate from the row then).
+    (prediction (n, 3), sigma (n,)) or None
+        Every point's prediction from the others (leave-one-out for the points the fit keeps,
+        the fit itself for the others) and its per-axis σ; None when fewer than six valid
+        points are left (three for the circle, three to judge it by: no gate from the row then).
     """
     n_ok = int(valid.sum())
-    if n_ok < 4:
+    if n_ok < 6:
         return None
-    harmonics = 2 if n_ok >= 11 else (1 if n_ok >= 6 else 0)
-    basis = [np.ones_like(roll_rad)]
-    for h in range(1, harmonics + 1):
-        basis += [np.cos(h * roll_rad), np.sin(h * roll_rad)]
-    b = np.column_stack(basis)
+    b = np.column_stack([np.ones_like(roll_rad), np.cos(roll_rad), np.sin(roll_rad)])
     use = valid.copy()
-    sigma = noise_mm
-    fit = np.zeros_like(tips)
-    for _ in range(4):
-        coef, *_ = np.linalg.lstsq(b[use], tips[use], rcond=None)
+    clean = np.where(valid[:, None], tips, 0.0)
+    for _ in range(max(1, n_ok // 3)):
+        gram_inv = np.linalg.pinv(b[use].T @ b[use])
+        coef = gram_inv @ b[use].T @ clean[use]
         fit = b @ coef
-        resid = np.where(valid[:, None], tips - fit, np.nan)
-        sigma = max(noise_mm, 1.4826 * float(np.nanmedian(np.abs(resid[use]))))
-        new_use = valid & (np.linalg.norm(np.nan_to_num(resid), axis=1) <= 4.0 * sigma)
-        if int(new_use.sum()) < b.shape[1] + 1 or (new_use == use).all():
+        h = np.clip(np.einsum("ij,jk,ik->i", b, gram_inv, b), 0.0, 1.0 - 1e-3)
+        pred = fit.copy()
+        pred[use] = clean[use] - (clean[use] - fit[use]) / (1.0 - h[use])[:, None]
+        lev = np.where(use, h / (1.0 - h), h)  # deleted residual: σ²/(1−h); a point left out: σ²(1+h)
+        base = min(2.0 * noise_mm, max(noise_mm, 1.4826 * float(np.median(np.abs(clean[use] - pred[use])))))
+        sigma = base * np.sqrt(1.0 + lev)
+        dev = np.linalg.norm(clean - pred, axis=1) / sigma
+        worst = int(np.argmax(np.where(use, dev, -1.0)))
+        if dev[worst] <= 4.0 or int(use.sum()) <= b.shape[1] + 2:
             break
-        use = new_use
-    return fit, sigma
+        use[worst] = False
+    return pred, sigma
 
 
 def describe_safety(summary: dict[str, Any], *, listed: int = 12) -> str:
