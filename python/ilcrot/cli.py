@@ -22,6 +22,7 @@ from ilcrot import __version__
 COMMANDS: dict[str, str] = {
     "demo": "demo",
     "dynamic": "dynamic",
+    "faults": "faults",
     "kinematic": "kinematic",
     "scenario": "scenario",
     "sweep": "sweep",

@@ -35,7 +35,7 @@ from ilcrot.faults import FaultPlan, FaultySensor
 from ilcrot.kinematic import KinematicAlgorithm, KinematicGrid, KinematicILC, KinematicProblem, KinematicRun
 from ilcrot.robot import IRISS_HOME, IrissErrors, Robot
 from ilcrot.safety import ACTIONS, SafetyEnvelope
-from ilcrot.sensors import DirectSensor
+from ilcrot.sensors import DirectSensor, SimulatedOct
 
 __all__ = ["KINDS", "RECOVERABLE", "RATIO_BOUND", "campaign_run", "run_campaign", "summarise"]
 
@@ -76,10 +76,23 @@ def _safety_check(run: KinematicRun, commands: list[NDArray[np.float64]], env: S
     return {"commands": len(cmd), "outside_limits": outside, "foreign_commands": foreign, "beyond_trust_region": beyond}
 
 
+def _sensor(measure: str, truth: Robot, nominal: Robot, noise_um: float, seed: int) -> Any:
+    if measure == "oct":
+        return SimulatedOct(truth, nominal, seed=seed)
+    return DirectSensor(truth, noise_um=noise_um, seed=seed)
+
+
 def campaign_run(index: int, seed: int = 0, *, iterations: int = 4, noise_um: float = 3.0,
-                 grid: KinematicGrid | None = None) -> dict[str, Any]:
+                 grid: KinematicGrid | None = None, measure: str = "direct") -> dict[str, Any]:
     """Run ``index`` of the campaign of master ``seed``: the fault-free twin and the faulty
-    run; returns one flat row (see the module docs for the verdicts)."""
+    run; returns one flat row (see the module docs for the verdicts).
+
+    ``measure="direct"`` measures the true tip plus ``noise_um`` of noise per axis;
+    ``"oct"`` scans a simulated OCT volume per measurement (:class:`~ilcrot.SimulatedOct`,
+    ~100x slower; its real lost scans come on top of the injected ones).
+    """
+    if measure not in ("direct", "oct"):
+        raise ValueError(f"measure: expected 'direct' or 'oct', got {measure!r}")
     kind = KINDS[index % len(KINDS)]
     draw = int(np.random.default_rng([seed, index, 0xC4A]).integers(2**31))
     plan, home_override = fault_scenario(kind, draw)
@@ -95,9 +108,9 @@ def campaign_run(index: int, seed: int = 0, *, iterations: int = 4, noise_um: fl
     algorithm = KinematicAlgorithm(noise_um=noise_um)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        clean_sensor = DirectSensor(truth, noise_um=noise_um, seed=draw)
+        clean_sensor = _sensor(measure, truth, nominal, noise_um, draw)
         clean = KinematicILC(KinematicProblem(nominal, clean_sensor, grid=grid, truth=truth), algorithm).run(iterations)
-        sensor = FaultySensor(DirectSensor(truth, noise_um=noise_um, seed=draw), plan)
+        sensor = FaultySensor(_sensor(measure, truth, nominal, noise_um, draw), plan)
         faulty = KinematicILC(KinematicProblem(nominal, sensor, grid=grid, home=home, truth=truth), algorithm, env).run(iterations)
     clean_um = _true_rms_um(truth, clean.q[-1], FaultPlan())
     faulty_um = _true_rms_um(truth, faulty.q[-1], plan)
@@ -135,7 +148,8 @@ def campaign_run(index: int, seed: int = 0, *, iterations: int = 4, noise_um: fl
 
 
 def run_campaign(runs: int = 200, seed: int = 0, *, iterations: int = 4, noise_um: float = 3.0,
-                 grid: KinematicGrid | None = None, progress: TextIO | None = None) -> list[dict[str, Any]]:
+                 grid: KinematicGrid | None = None, measure: str = "direct",
+                 progress: TextIO | None = None) -> list[dict[str, Any]]:
     """``runs`` campaign runs (index 0..runs−1), in order; one progress line every 10."""
     if isinstance(runs, bool) or not isinstance(runs, (int, np.integer)) or runs < 1:
         raise ValueError(f"runs: expected an int >= 1, got {runs!r}")
@@ -143,7 +157,7 @@ def run_campaign(runs: int = 200, seed: int = 0, *, iterations: int = 4, noise_u
         raise ValueError(f"seed: expected an int >= 0, got {seed!r}")
     rows = []
     for i in range(int(runs)):
-        rows.append(campaign_run(i, int(seed), iterations=iterations, noise_um=noise_um, grid=grid))
+        rows.append(campaign_run(i, int(seed), iterations=iterations, noise_um=noise_um, grid=grid, measure=measure))
         if progress is not None and ((i + 1) % 10 == 0 or i + 1 == runs):
             bad = sum(not r["passed"] for r in rows)
             print(f"ilcrot faults: {i + 1}/{runs} runs, {bad} failed", file=progress)
