@@ -102,9 +102,8 @@ def campaign_run(index: int, seed: int = 0, *, iterations: int = 4, noise_um: fl
     home = np.array(IRISS_HOME, dtype=np.float64) if home_override is None else home_override
     env = SafetyEnvelope()
     if kind == "singular":
-        lo = list(env.joint_min)
-        lo[1] = SINGULAR_Q2_MIN_RAD
-        env = replace(env, joint_min=tuple(lo))
+        q1_min, _, q3_min, q4_min = env.joint_min
+        env = replace(env, joint_min=(q1_min, SINGULAR_Q2_MIN_RAD, q3_min, q4_min))
     algorithm = KinematicAlgorithm(noise_um=noise_um)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -74,11 +74,11 @@ def decisions(rows: list[dict[str, Any]], path: str | Path | None = None) -> Fig
     actions = [a for a in ACTIONS if any(r[f"decision_{a}"] for r in rows)]
     fig, ax = plt.subplots(figsize=(9.0, 4.2), layout="constrained")
     width = 0.8 / max(1, len(actions))
-    colours = plt.get_cmap("tab10").colors
+    cmap = plt.get_cmap("tab10")
     for n, action in enumerate(actions):
         means = [np.mean([r[f"decision_{action}"] for r in rows if r["kind"] == k]) for k in kinds]
         ax.bar(np.arange(len(kinds)) + (n - (len(actions) - 1) / 2) * width, np.maximum(means, 1e-2),
-               width, label=action, color=colours[n % len(colours)])
+               width, label=action, color=cmap(n % 10))
     ax.set_yscale("log")
     ax.set_ylim(bottom=0.05)
     ax.set_xticks(range(len(kinds)), kinds)

@@ -15,7 +15,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from ilcrot.faults import FAULT_STREAM_TAG, FaultPlan, _int
+from ilcrot._validate import integer as _int
+from ilcrot.faults import FAULT_STREAM_TAG, FaultPlan
 from ilcrot.robot import IRISS_HOME
 
 __all__ = [

@@ -27,6 +27,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ilcrot._validate import integer as _int
+from ilcrot._validate import reals as _reals
 from ilcrot.oct import ToolNotFound
 from ilcrot.sensors import _joints, _nonneg, _rotation
 
@@ -41,26 +43,6 @@ def _fraction(name: str, value: Any) -> float:
     if v > 1.0:
         raise ValueError(f"{name}: expected a probability in [0, 1], got {value!r}")
     return v
-
-
-def _int(name: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name}: expected an int, got {value!r}")
-    if value < lo:
-        raise ValueError(f"{name}: expected an int >= {lo}, got {value!r}")
-    return int(value)
-
-
-def _reals(name: str, value: Any, n: int) -> tuple[float, ...]:
-    try:
-        arr = np.asarray(value)
-    except ValueError as exc:
-        raise ValueError(f"{name}: expected {n} real numbers, got {value!r}") from exc
-    if arr.dtype.kind not in "iuf":
-        raise TypeError(f"{name}: expected real numbers, got {value!r}")
-    if arr.shape != (n,) or not np.isfinite(arr).all():
-        raise ValueError(f"{name}: expected {n} finite numbers, got {value!r}")
-    return tuple(float(v) for v in arr)
 
 
 def _saturation(value: Any) -> tuple[tuple[int, float, float], ...]:

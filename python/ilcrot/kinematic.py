@@ -39,6 +39,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot import _core
+from ilcrot._validate import integer as _int
+from ilcrot._validate import real as _real
 from ilcrot.robot import IRISS_HOME, Robot
 from ilcrot.sensors import TipSensor
 from ilcrot.kinematic_measure import GatedSensor
@@ -69,25 +71,6 @@ class SafetyWarning(UserWarning):
 
 class ConvergenceError(ValueError):
     """Raised instead of :class:`ConvergenceWarning` when ``on_violation="raise"``."""
-
-
-def _real(name: str, value: Any, *, lo: float | None = None, lo_open: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name}: expected a real number, got {value!r}")
-    v = float(value)
-    if not math.isfinite(v):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    if lo is not None and (v <= lo if lo_open else v < lo):
-        raise ValueError(f"{name}: expected a number {'>' if lo_open else '>='} {lo}, got {value!r}")
-    return v
-
-
-def _int(name: str, value: Any, lo: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise TypeError(f"{name}: expected an int, got {value!r}")
-    if value < lo:
-        raise ValueError(f"{name}: expected an int >= {lo}, got {value!r}")
-    return int(value)
 
 
 def _axis(name: str, values: ArrayLike) -> tuple[float, ...]:
@@ -742,11 +725,11 @@ class KinematicILC:
                 applied = np.isfinite(norms) & ~np.isfinite(held[:, 1:].reshape(-1, 3)).all(axis=1)  # as it was
                 flat_q = q[:, 1:].reshape(-1, 4)
             else:
-                for i in np.flatnonzero(~np.isfinite(reference).all(axis=1)):
+                for late in np.flatnonzero(~np.isfinite(reference).all(axis=1)):
                     if k > 0:  # a depth whose reference was not measured yet: try again
-                        r = gs.reference(q[i, 0], ref_avg, (k, int(i), 0))
+                        r = gs.reference(q[late, 0], ref_avg, (k, int(late), 0))
                         if r is not None:
-                            reference[i] = r
+                            reference[late] = r
                 pred = h.pred[-1] if h.pred else None
                 pred_sigma = h.pred_sigma[-1] if h.pred_sigma else None
                 measured = gs.round(k, q, reference, grid.roll_rad, a.scan_averages, pred, pred_sigma)

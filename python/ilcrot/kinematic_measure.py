@@ -102,7 +102,7 @@ class GatedSensor:
         if len(accepted) == averages:
             return np.mean(accepted, axis=0), None
         held = self._consistent(rejected)
-        if held is not None:
+        if held is not None and pred is not None:  # rejected scans need a prediction
             self.decisions.append(
                 Decision(where[0], "held", where[1], where[2],
                          f"{len(rejected)} scans agree with each other but lie {np.linalg.norm(held - pred) * 1e3:.1f} um "
@@ -113,7 +113,7 @@ class GatedSensor:
                 Decision(where[0], "skipped", where[1], where[2],
                          f"no consistent scan in {tries} tries ({len(rejected)} gated): joints kept this round")
             )
-        return None, held
+        return None, held if pred is not None else None
 
     def _consistent(self, scans: list[NDArray[np.float64]]) -> NDArray[np.float64] | None:
         if len(scans) < 2:
@@ -215,7 +215,8 @@ class GatedSensor:
                 continue
             values, sigma, off, bad = fit
             values = values + base[i]
-            for j in np.flatnonzero(bad | disturbed[i]):
+            for jj in np.flatnonzero(bad | disturbed[i]):
+                j = int(jj)
                 if j == 0:
                     if k == 0 and bad[0]:  # before any update the reference may still be measured again
                         self._recheck_reference(q[i, 0], i, reference, values[0], float(sigma[0]), averages)

@@ -36,6 +36,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ilcrot._validate import integer, real, reals
 from ilcrot.servo import iriss_servos
 
 __all__ = ["ACTIONS", "Decision", "EnvelopeError", "SafetyEnvelope", "describe_safety", "limit_step", "row_fit"]
@@ -59,22 +60,6 @@ ACTIONS = (
 
 class EnvelopeError(ValueError):
     """The run cannot start inside the envelope (e.g. the grid leaves the joint limits)."""
-
-
-def _tuple(name: str, value: Any, n: int, *, inf_ok: bool = False) -> tuple[float, ...]:
-    arr = np.asarray(value)
-    bad = np.isnan(arr).any() if inf_ok and arr.dtype.kind == "f" else not np.isfinite(arr).all() if arr.dtype.kind in "iuf" else True
-    if arr.dtype.kind not in "iuf" or arr.shape != (n,) or bad:
-        raise ValueError(f"{name}: expected {n} {'numbers (±inf allowed)' if inf_ok else 'finite numbers'}, got {value!r}")
-    return tuple(float(v) for v in arr)
-
-
-def _positive(name: str, value: Any, *, lo: float = 0.0, integer: bool = False) -> None:
-    kinds = (int, np.integer) if integer else (int, float, np.integer, np.floating)
-    if isinstance(value, bool) or not isinstance(value, kinds):
-        raise TypeError(f"{name}: expected {'an int' if integer else 'a real number'}, got {value!r}")
-    if not math.isfinite(float(value)) or value <= lo:
-        raise ValueError(f"{name}: expected a finite number > {lo}, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -117,24 +102,23 @@ class SafetyEnvelope:
     unresponsive_ratio: float = 0.5
 
     def __post_init__(self) -> None:
-        lo = _tuple("joint_min", self.joint_min, 4, inf_ok=True)
-        hi = _tuple("joint_max", self.joint_max, 4, inf_ok=True)
+        lo = reals("joint_min", self.joint_min, 4, inf_ok=True)
+        hi = reals("joint_max", self.joint_max, 4, inf_ok=True)
         if any(a >= b for a, b in zip(lo, hi)):
             raise ValueError(f"joint_max: expected every limit above joint_min {lo}, got {hi}")
-        step = _tuple("max_step", self.max_step, 3)
+        step = reals("max_step", self.max_step, 3)
         if min(step) <= 0:
             raise ValueError(f"max_step: expected 3 positive steps (rad, rad, mm), got {step}")
         object.__setattr__(self, "joint_min", lo)
         object.__setattr__(self, "joint_max", hi)
         object.__setattr__(self, "max_step", step)
-        _positive("max_tip_step_mm", self.max_tip_step_mm)
-        _positive("gate_sigma", self.gate_sigma)
-        _positive("model_uncertainty", self.model_uncertainty, lo=-1e-300)
-        _positive("max_attempts", self.max_attempts, integer=True)
-        _positive("divergence_ratio", self.divergence_ratio, lo=1.0)
-        if isinstance(self.max_halvings, bool) or not isinstance(self.max_halvings, (int, np.integer)) or self.max_halvings < 0:
-            raise ValueError(f"max_halvings: expected an int >= 0, got {self.max_halvings!r}")
-        _positive("unresponsive_ratio", self.unresponsive_ratio)
+        real("max_tip_step_mm", self.max_tip_step_mm, lo=0.0, lo_open=True)
+        real("gate_sigma", self.gate_sigma, lo=0.0, lo_open=True)
+        real("model_uncertainty", self.model_uncertainty, lo=0.0)
+        integer("max_attempts", self.max_attempts, 1)
+        real("divergence_ratio", self.divergence_ratio, lo=1.0, lo_open=True)
+        integer("max_halvings", self.max_halvings, 0)
+        real("unresponsive_ratio", self.unresponsive_ratio, lo=0.0, lo_open=True)
         if self.unresponsive_ratio >= 1.0:
             raise ValueError(f"unresponsive_ratio: expected a fraction in (0, 1), got {self.unresponsive_ratio!r}")
 
