@@ -36,8 +36,6 @@ from __future__ import annotations
 
 import math
 import os
-import xml.etree.ElementTree as ET
-import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -45,9 +43,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ilcrot import _core
+from ilcrot import _core, oct_file
 
 ToolNotFound = _core.ToolNotFound
+VolumeFileError = oct_file.VolumeFileError
 TipResult = _core.TipResult
 Cylinder = _core.Cylinder
 Rigid = _core.Rigid
@@ -59,6 +58,7 @@ __all__ = [
     "SimulatedScan",
     "TipResult",
     "ToolNotFound",
+    "VolumeFileError",
     "extract_tip",
     "fit_cylinder",
     "load_volume",
@@ -376,85 +376,99 @@ class Scan:
     """The file it came from."""
 
 
-def _bad(path: str | os.PathLike[str], why: str) -> ValueError:
-    return ValueError(f"{os.fspath(path)}: {why}")
+_bad = oct_file.bad
 
 
-def _read_oct(path: Path) -> tuple[NDArray[np.float32], tuple[float, float, float]]:
+def _max_bytes(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise TypeError(f"max_bytes: expected an int (a byte count), got {type(value).__name__}")
+    if int(value) < 1:
+        raise ValueError(f"max_bytes: expected a positive byte count, got {value!r}")
+    return int(value)
+
+
+def _npy_fits(p: Path, fh: Any, avail: int, max_bytes: int, what: str) -> None:
+    """Refuse a .npy stream whose header promises more than ``max_bytes`` or than it holds,
+    before numpy allocates the array the header describes."""
+    start = fh.tell()
     try:
-        with zipfile.ZipFile(path) as zf:
-            names = zf.namelist()
-            header = next((n for n in names if n.replace("\\", "/").split("/")[-1] == "Header.xml"), None)
-            if header is None:
-                raise _bad(path, "not a Thorlabs .oct file: the archive holds no Header.xml")
-            root = ET.fromstring(zf.read(header))
-            files = root.findall(".//DataFiles/DataFile")
-            entry = next((f for f in files if (f.text or "").strip().endswith("Intensity.data")), None)
-            if entry is None:
-                raise _bad(path, "Header.xml lists no DataFile ending in Intensity.data")
-            want = (entry.text or "").strip().replace("\\", "/")
-            member = next((n for n in names if n.replace("\\", "/") == want), None)
-            if member is None:
-                raise _bad(path, f"the archive lacks the member {entry.text!r} named by Header.xml")
-            attr = entry.attrib
-            try:
-                nz, nx, ny = (int(attr[k]) for k in ("SizeZ", "SizeX", "SizeY"))
-                rz, rx, ry = (float(attr[k]) for k in ("RangeZ", "RangeX", "RangeY"))
-                bpp = int(attr.get("BytesPerPixel", "4"))
-            except (KeyError, ValueError) as exc:
-                raise _bad(path, f"DataFile attributes are missing or malformed ({exc})") from exc
-            if bpp != 4 or min(nz, nx, ny) < 1:
-                raise _bad(path, f"expected float32 data (BytesPerPixel 4) and positive sizes, got {attr}")
-            raw = zf.read(member)
-    except zipfile.BadZipFile as exc:
-        raise _bad(path, f"not a valid .oct (zip) archive: {exc}") from exc
-    except ET.ParseError as exc:
-        raise _bad(path, f"Header.xml is not valid XML: {exc}") from exc
-    except (EOFError, zipfile.LargeZipFile, RuntimeError) as exc:
-        raise _bad(path, f"the archive is corrupt: {exc}") from exc
-    need = nz * nx * ny * 4
-    if len(raw) != need:
-        raise _bad(path, f"Intensity.data holds {len(raw)} bytes, expected {need} ({nz}x{nx}x{ny} float32): truncated?")
-    data = np.frombuffer(raw, dtype="<f4").reshape((nz, nx, ny), order="F")
-    # (z, x, y) -> (x, y, z), keeping Z fastest in memory (the extraction's fast path).
-    volume = np.array(data.transpose(1, 2, 0), dtype=np.float32, order="K")
-    voxel = (1000.0 * rx / nx, 1000.0 * ry / ny, 1000.0 * rz / nz)
-    return volume, voxel
+        version = np.lib.format.read_magic(fh)
+        read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
+        shape, _, dtype = read(fh)
+    except (ValueError, EOFError, OverflowError, SyntaxError) as exc:
+        raise _bad(p, f"{what} is not a readable NumPy array: {exc}") from exc
+    nbytes = math.prod(shape) * dtype.itemsize
+    avail -= fh.tell() - start
+    if nbytes > max_bytes:
+        raise _bad(p, f"{what} holds a {shape} {dtype} array of {nbytes} bytes, more than max_bytes={max_bytes}")
+    if nbytes > avail:
+        raise _bad(p, f"{what} declares {nbytes} bytes of {dtype} data for shape {shape} but holds {avail}: truncated?")
+
+
+def _read_npz(p: Path, max_bytes: int) -> tuple[Any, tuple[float, float, float] | None]:
+    # Our own handle: np.load(path) leaks its file when the zip is corrupt (a ResourceWarning).
+    with open(p, "rb") as fid:
+        try:
+            loaded: Any = np.load(fid, allow_pickle=False)
+        except (ValueError, EOFError, *oct_file.CORRUPT) as exc:
+            raise _bad(p, f"not a readable NumPy .npz archive: {type(exc).__name__}: {exc}") from exc
+        if not isinstance(loaded, np.lib.npyio.NpzFile):
+            raise _bad(p, f"expected an .npz archive, found a single {type(loaded).__name__} (name it .npy)")
+        with loaded:
+            return _npz_arrays(p, loaded, max_bytes)
+
+
+def _npz_arrays(p: Path, loaded: Any, max_bytes: int) -> tuple[Any, tuple[float, float, float] | None]:
+    keys = list(loaded.keys())
+    key = "volume" if "volume" in keys else (keys[0] if len(keys) == 1 else None)
+    if key is None:
+        raise _bad(p, f"expected an array named 'volume', found {keys}")
+    file_voxel = None
+    try:
+        for name in [key] + (["voxel_um"] if "voxel_um" in keys and key != "voxel_um" else []):
+            member = name if name in loaded.zip.namelist() else name + ".npy"
+            info = loaded.zip.getinfo(member)
+            if info.compress_type not in oct_file.METHODS:
+                raise _bad(p, f"{member!r} uses zip compression method {info.compress_type}; expected stored or deflate")
+            with loaded.zip.open(info) as fh:
+                _npy_fits(p, fh, info.file_size, max_bytes, repr(member))
+        arr = loaded[key]
+        if "voxel_um" in keys:
+            file_voxel = _vec3(loaded["voxel_um"], "voxel_um", positive=True)
+    except oct_file.VolumeFileError:
+        raise
+    except (ValueError, TypeError, EOFError, *oct_file.CORRUPT) as exc:
+        raise _bad(p, f"corrupt array in the archive: {type(exc).__name__}: {exc}") from exc
+    return arr, file_voxel
 
 
 def save_oct(path: str | os.PathLike[str], volume: ArrayLike, voxel_um: ArrayLike, *, separator: str = "\\") -> None:
     """Write a volume as a Thorlabs-style ``.oct`` archive (``Header.xml`` + ``Intensity.data``).
 
     ``separator`` is the member-name separator written into the archive and header
-    (``"\\\\"`` as ThorImage on Windows, or ``"/"``); :func:`load_volume` reads both.
+    (``"\\\\"`` as ThorImage on Windows, or ``"/"``); :func:`load_volume` reads both. The
+    samples are written one B-scan at a time, so no second copy of the volume is made.
     """
     vol = _volume(volume)
     vox = _vec3(voxel_um, "voxel_um", positive=True)
-    if separator not in ("\\", "/"):
+    if not isinstance(separator, str) or separator not in ("\\", "/"):
         raise ValueError(f"separator: expected '\\\\' or '/', got {separator!r}")
-    nx, ny, nz = vol.shape
-    member = f"data{separator}Intensity.data"
-    root = ET.Element("Ocity")
-    files = ET.SubElement(root, "DataFiles")
-    entry = ET.SubElement(files, "DataFile", {
-        "Type": "Real", "SizeZ": str(nz), "SizeX": str(nx), "SizeY": str(ny),
-        "RangeZ": repr(nz * vox[2] / 1000.0), "RangeX": repr(nx * vox[0] / 1000.0),
-        "RangeY": repr(ny * vox[1] / 1000.0), "BytesPerPixel": "4",
-    })  # fmt: skip
-    entry.text = member
-    data = np.asarray(vol.transpose(2, 0, 1), dtype="<f4").tobytes(order="F")
-    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as zf:
-        zf.writestr("Header.xml", ET.tostring(root, encoding="utf-8", xml_declaration=True))
-        zf.writestr(member, data)
+    oct_file.write_oct(path, vol, vox, separator)
 
 
 def load_volume(
-    path: str | os.PathLike[str], *, voxel_um: ArrayLike | None = None, tiff_axes: str = "yzx"
+    path: str | os.PathLike[str],
+    *,
+    voxel_um: ArrayLike | None = None,
+    tiff_axes: str = "yzx",
+    max_bytes: int = oct_file.DEFAULT_MAX_BYTES,
 ) -> Scan:
     """Read a volume: Thorlabs ``.oct``, ``.npy``, ``.npz`` or a TIFF stack.
 
     - ``.oct``: the zip of ThorImage; ``Header.xml`` names the ``Intensity.data`` member
       (``data\\\\`` or ``data/``), float32 little-endian dB, Z fastest; voxel = Range / Size.
+      Malformed archives (bad sizes, a DOCTYPE or entities in the header, a header over
+      1 MiB, zip bombs, bad CRCs) are refused with bounded memory: see :mod:`ilcrot.oct_file`.
     - ``.npy``: a 3-D array (x, y, z).
     - ``.npz``: the array ``volume`` (or the only array) and optionally ``voxel_um`` (3,).
     - ``.tif`` / ``.tiff``: a stack read by tifffile; ``tiff_axes`` names the stored axes, by
@@ -463,33 +477,30 @@ def load_volume(
     ``voxel_um`` overrides the file's voxel size; files without one (.npy, TIFF, .npz without
     ``voxel_um``) default to 1 µm voxels, so give it for those.
 
-    Raises ``OSError`` for a missing or unreadable file and ``ValueError`` naming the file
-    for a corrupt, truncated or misshapen one.
+    ``max_bytes`` (default 4 GiB, a 1024^3 float32 volume) caps the samples a ``.oct``,
+    ``.npy`` or ``.npz`` file may make this read allocate, checked from the file's header
+    before any allocation; raise it for bigger scans. (TIFF stacks are read by tifffile and
+    not capped.)
+
+    Raises ``OSError`` for a missing or unreadable file and ``ValueError``
+    (:class:`ilcrot.oct_file.VolumeFileError`) naming the file for a corrupt, truncated,
+    misshapen or oversized one.
     """
     p = Path(path)
+    cap = _max_bytes(max_bytes)
     suffix = p.suffix.lower()
     file_voxel: tuple[float, float, float] | None = None
     if suffix == ".oct":
-        volume, file_voxel = _read_oct(p)
-    elif suffix in (".npy", ".npz"):
+        volume, file_voxel = oct_file.read_oct(p, max_bytes=cap)
+    elif suffix == ".npy":
+        with open(p, "rb") as fh:
+            _npy_fits(p, fh, os.fstat(fh.fileno()).st_size, cap, "the file")
         try:
-            loaded: Any = np.load(p, allow_pickle=False)
+            volume = np.asarray(np.load(p, allow_pickle=False))
         except (ValueError, EOFError) as exc:
             raise _bad(p, f"not a readable NumPy file: {exc}") from exc
-        if suffix == ".npz":
-            with loaded:
-                keys = list(loaded.keys())
-                key = "volume" if "volume" in keys else (keys[0] if len(keys) == 1 else None)
-                if key is None:
-                    raise _bad(p, f"expected an array named 'volume', found {keys}")
-                try:
-                    arr = loaded[key]
-                    if "voxel_um" in keys:
-                        file_voxel = _vec3(loaded["voxel_um"], "voxel_um", positive=True)
-                except (ValueError, EOFError, zipfile.BadZipFile) as exc:
-                    raise _bad(p, f"corrupt array in the archive: {exc}") from exc
-        else:
-            arr = loaded
+    elif suffix == ".npz":
+        arr, file_voxel = _read_npz(p, cap)
         volume = np.asarray(arr)
     elif suffix in (".tif", ".tiff"):
         import tifffile
