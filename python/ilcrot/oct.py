@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import os
+import tokenize
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -73,6 +74,21 @@ __all__ = [
 # --- argument checks ------------------------------------------------------------------------
 
 
+#: Largest coordinate accepted: squares and sums of squares of points stay finite in float64.
+_HUGE = 1e150
+_F32_MAX = float(np.finfo(np.float32).max)
+
+
+def _real(value: Any, name: str) -> float:
+    """A real scalar (int or float, not bool), or a TypeError naming ``name``."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise TypeError(f"{name}: expected a real number, got {type(value).__name__}")
+    try:
+        return float(value)
+    except OverflowError:
+        raise ValueError(f"{name}: expected a finite number, got an int of {int(value).bit_length()} bits") from None
+
+
 def _vec3(value: ArrayLike, name: str, *, positive: bool = False) -> tuple[float, float, float]:
     arr = np.asarray(value)
     if arr.dtype.kind not in "biuf":
@@ -98,6 +114,8 @@ def _points(points: ArrayLike, name: str) -> NDArray[np.float64]:
     arr = np.ascontiguousarray(arr, dtype=np.float64)
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: points must be finite (found NaN or infinity)")
+    if np.abs(arr).max() > _HUGE:
+        raise ValueError(f"{name}: points beyond |x| = {_HUGE:g} (no physical length in µm or mm; their squares overflow float64)")
     return arr
 
 
@@ -110,7 +128,11 @@ def _volume(volume: ArrayLike) -> NDArray[np.float32]:
     if arr.size == 0:
         raise ValueError(f"volume: expected a non-empty volume, got shape {arr.shape}")
     # astype keeps the memory order (order="K") and does not copy float32 input.
-    return arr.astype(np.float32, copy=False)
+    with np.errstate(over="ignore"):
+        out = arr.astype(np.float32, copy=False)
+    if arr.dtype.kind == "f" and arr.dtype.itemsize > 4 and not np.isfinite(out).all() and (np.isinf(out) & np.isfinite(arr)).any():
+        raise ValueError(f"volume: finite samples beyond float32's range (|x| > {_F32_MAX:.4g}) would become infinite; expected dB values")
+    return out
 
 
 def _prior(value: tuple[float, float] | None, name: str) -> tuple[float, float] | None:
@@ -168,9 +190,9 @@ def extract_tip(
     vox = _vec3(voxel_um, "voxel_um", positive=True)
     thr = None
     if threshold is not None:
-        thr = float(threshold)
-        if not math.isfinite(thr):
-            raise ValueError(f"threshold: expected a finite level, got {threshold!r}")
+        thr = _real(threshold, "threshold")
+        if not (math.isfinite(thr) and abs(thr) <= _F32_MAX):
+            raise ValueError(f"threshold: expected a finite level within float32's range, got {threshold!r}")
     return _core.oct_extract_tip(vol, vox, thr, _prior(radius_prior_um, "radius_prior_um"))
 
 
@@ -221,6 +243,8 @@ def pca(points: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], ND
     if pts.shape[0] < 2:
         raise ValueError(f"points: expected at least 2 points of shape (N, 3), got {pts.shape}")
     mean, axes, variances = _core.oct_pca(pts)
+    if not (np.isfinite(axes).all() and np.isfinite(variances).all()):  # pragma: no cover - |x| <= 1e150
+        raise ValueError(f"points: the covariance of these {pts.shape[0]} points overflows float64")
     return mean, axes, variances
 
 
@@ -340,25 +364,64 @@ def simulate_volume(
     tip = _vec3(tip_um, "tip_um")
     ax = np.asarray(_vec3(axis, "axis"))
     norm = float(np.linalg.norm(ax))
-    if norm < 1e-12:
-        raise ValueError("axis: expected a non-zero direction")
+    if not (1e-12 <= norm < math.inf):
+        raise ValueError(f"axis: expected a finite non-zero direction, got {ax.tolist()}")
     ax = ax / norm
-    shp = tuple(int(s) for s in np.asarray(shape).ravel())
-    if len(shp) != 3 or min(shp) < 1:
-        raise ValueError(f"shape: expected three positive sizes (nx, ny, nz), got {shape!r}")
+    shp = _shape(shape)
     vox = _vec3(voxel_um, "voxel_um", positive=True)
-    if not isinstance(seed, (int, np.integer)) or int(seed) < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
-    if not (math.isfinite(radius_um) and radius_um > 0):
-        raise ValueError(f"radius_um: expected a positive finite radius, got {radius_um!r}")
+    if not math.isfinite(math.hypot(*(n * v for n, v in zip(shp, vox)))):
+        raise ValueError(f"voxel_um: the scan's extent shape * voxel_um = {shp} * {vox} um overflows")
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
+        raise ValueError(f"seed: expected an integer in [0, 2**64), got {seed!r}")
+    p = {k: _real(v, k) for k, v in [
+        ("radius_um", radius_um), ("bevel_deg", bevel_deg), ("bevel_roll_deg", bevel_roll_deg),
+        ("tissue_gain", tissue_gain), ("tool_gain", tool_gain), ("noise_floor_db", noise_floor_db),
+        ("tool_db", tool_db), ("tissue_db", tissue_db), ("center_nm", center_nm),
+        ("bandwidth_nm", bandwidth_nm), ("tool_diffuse_fraction", tool_diffuse_fraction),
+        ("curvature_radius_um", curvature_radius_um), ("attenuation_per_mm", attenuation_per_mm),
+    ]}  # fmt: skip
+    surface = None if tissue_surface_um is None else _real(tissue_surface_um, "tissue_surface_um")
+    _check_model(p, surface)
     volume = _core.oct_simulate_volume(
-        tip, tuple(ax.tolist()), float(radius_um), shp, vox, int(seed), float(bevel_deg),
-        float(bevel_roll_deg), float(tissue_gain), float(tool_gain),
-        None if tissue_surface_um is None else float(tissue_surface_um), float(noise_floor_db),
-        float(tool_db), float(tissue_db), float(center_nm), float(bandwidth_nm),
-        float(tool_diffuse_fraction), float(curvature_radius_um), float(attenuation_per_mm),
+        tip, tuple(ax.tolist()), p["radius_um"], shp, vox, int(seed), p["bevel_deg"],
+        p["bevel_roll_deg"], p["tissue_gain"], p["tool_gain"], surface, p["noise_floor_db"],
+        p["tool_db"], p["tissue_db"], p["center_nm"], p["bandwidth_nm"],
+        p["tool_diffuse_fraction"], p["curvature_radius_um"], p["attenuation_per_mm"],
     )  # fmt: skip
-    return SimulatedScan(volume, np.asarray(vox), np.asarray(tip), ax, float(radius_um))
+    return SimulatedScan(volume, np.asarray(vox), np.asarray(tip), ax, p["radius_um"])
+
+
+def _shape(shape: Any) -> tuple[int, int, int]:
+    try:
+        items = list(shape)
+    except TypeError:
+        raise TypeError(f"shape: expected three positive ints (nx, ny, nz), got {shape!r}") from None
+    if len(items) != 3 or any(isinstance(n, (bool, np.bool_)) or not isinstance(n, (int, np.integer)) for n in items):
+        raise TypeError(f"shape: expected three positive ints (nx, ny, nz), got {shape!r}")
+    nx, ny, nz = (int(n) for n in items)
+    if min(nx, ny, nz) < 1 or nx * ny * nz > 1 << 31:
+        raise ValueError(f"shape: expected three positive sizes of at most 2^31 voxels in all, got {shape!r}")
+    return nx, ny, nz
+
+
+def _check_model(p: dict[str, float], surface: float | None) -> None:
+    """The forward model's scalars, each checked under its own name."""
+    for k in ("radius_um", "tissue_gain", "tool_gain", "center_nm", "bandwidth_nm"):
+        if not (math.isfinite(p[k]) and p[k] > 0):
+            raise ValueError(f"{k}: expected a positive finite number, got {p[k]!r}")
+    for k in ("bevel_roll_deg", "noise_floor_db", "tool_db", "tissue_db"):
+        if not math.isfinite(p[k]):
+            raise ValueError(f"{k}: expected a finite number, got {p[k]!r}")
+    if surface is not None and not math.isfinite(surface):
+        raise ValueError(f"tissue_surface_um: expected a finite depth or None, got {surface!r}")
+    if not 0 < p["bevel_deg"] <= 90:
+        raise ValueError(f"bevel_deg: expected an angle in (0, 90] degrees, got {p['bevel_deg']!r}")
+    if not 0 <= p["tool_diffuse_fraction"] <= 1:
+        raise ValueError(f"tool_diffuse_fraction: expected a share in [0, 1], got {p['tool_diffuse_fraction']!r}")
+    if not p["curvature_radius_um"] > 0:  # inf: a flat fundus
+        raise ValueError(f"curvature_radius_um: expected a positive radius (inf: flat), got {p['curvature_radius_um']!r}")
+    if not (math.isfinite(p["attenuation_per_mm"]) and p["attenuation_per_mm"] >= 0):
+        raise ValueError(f"attenuation_per_mm: expected a finite coefficient >= 0, got {p['attenuation_per_mm']!r}")
 
 
 # --- files ----------------------------------------------------------------------------------
@@ -395,8 +458,9 @@ def _npy_fits(p: Path, fh: Any, avail: int, max_bytes: int, what: str) -> None:
         version = np.lib.format.read_magic(fh)
         read = np.lib.format.read_array_header_1_0 if version == (1, 0) else np.lib.format.read_array_header_2_0
         shape, _, dtype = read(fh)
-    except (ValueError, EOFError, OverflowError, SyntaxError) as exc:
-        raise _bad(p, f"{what} is not a readable NumPy array: {exc}") from exc
+    except (ValueError, EOFError, OverflowError, SyntaxError, TypeError, KeyError, RecursionError, tokenize.TokenError) as exc:
+        # numpy parses the header dict with ast/tokenize, which raise their own errors.
+        raise _bad(p, f"{what} is not a readable NumPy array: {type(exc).__name__}: {exc}") from exc
     nbytes = math.prod(shape) * dtype.itemsize
     avail -= fh.tell() - start
     if nbytes > max_bytes:

@@ -26,6 +26,32 @@ fn err(e: OctError) -> PyErr {
     }
 }
 
+/// The core's error with its argument names (`src`, `dst`) replaced by the caller's.
+fn renamed(e: OctError, names: &[(&'static str, &'static str)]) -> OctError {
+    let rename = |name: &'static str| {
+        names
+            .iter()
+            .find(|(core, _)| *core == name)
+            .map_or(name, |&(_, ours)| ours)
+    };
+    match e {
+        OctError::Shape {
+            name,
+            expected,
+            got,
+        } => OctError::Shape {
+            name: rename(name),
+            expected: expected.replace("src", names.first().map_or("src", |n| n.1)),
+            got,
+        },
+        OctError::Value { name, reason } => OctError::Value {
+            name: rename(name),
+            reason,
+        },
+        other => other,
+    }
+}
+
 /// Rows of an (N, 3) array as points.
 fn points_of(a: &PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<[f64; 3]>> {
     let v = a.as_array();
@@ -358,7 +384,7 @@ fn oct_register_oct_to_robot(
             inner,
             src_scale: 1e-3,
         })
-        .map_err(err)
+        .map_err(|e| err(renamed(e, &[("src", "points_um"), ("dst", "points_mm")])))
 }
 
 /// Renders a needle volume: float32 dB, shape (nx, ny, nz). See `ilcrot.oct.simulate_volume`.
@@ -389,6 +415,16 @@ fn oct_simulate_volume<'py>(
     curvature_radius_um: f64,
     attenuation_per_mm: f64,
 ) -> PyResult<Bound<'py, PyArray3<f32>>> {
+    // The core's own check multiplies the sizes unchecked (it wraps for sizes near 2^64).
+    let voxels = shape
+        .iter()
+        .try_fold(1usize, |acc, &n| acc.checked_mul(n))
+        .filter(|&v| v >= 1 && v <= 1 << 31);
+    if voxels.is_none() {
+        return Err(PyValueError::new_err(format!(
+            "shape: expected three positive sizes of at most 2^31 voxels in all, got {shape:?}"
+        )));
+    }
     let mut model = oct_geom::ScanModel::new(shape, voxel_um, seed);
     if let Some(s) = tissue_surface_um {
         model.tissue.surface_um = s;
