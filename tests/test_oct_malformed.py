@@ -30,8 +30,8 @@ SHAPE = (16, 16, 64)  # SizeX, SizeY, SizeZ: 64 KiB of float32
 NEED = SHAPE[0] * SHAPE[1] * SHAPE[2] * 4
 
 
-def _header(**attr: str) -> bytes:
-    a = {"Type": "Real", "SizeZ": str(SHAPE[2]), "SizeX": str(SHAPE[0]), "SizeY": str(SHAPE[1]), "RangeZ": "0.256", "RangeX": "0.128", "RangeY": "0.128", "BytesPerPixel": "4"}
+def _header(**attr: str | None) -> bytes:
+    a: dict[str, str | None] = {"Type": "Real", "SizeZ": str(SHAPE[2]), "SizeX": str(SHAPE[0]), "SizeY": str(SHAPE[1]), "RangeZ": "0.256", "RangeX": "0.128", "RangeY": "0.128", "BytesPerPixel": "4"}
     a.update(attr)
     text = " ".join(f'{k}="{v}"' for k, v in a.items() if v is not None)
     return f'<?xml version="1.0" encoding="utf-8"?><Ocity><DataFiles><DataFile {text}>data\\Intensity.data</DataFile></DataFiles></Ocity>'.encode()
@@ -121,7 +121,7 @@ def test_a_truncated_zip_is_refused(tmp_path: Path, keep: float) -> None:
 
 @pytest.mark.parametrize("member", ["Header.xml", "data\\Intensity.data"])
 def test_a_bad_crc_is_refused(tmp_path: Path, member: str) -> None:
-    members = [{"name": "Header.xml", "data": _header()}, {"name": "data\\Intensity.data", "data": bytes(NEED)}]
+    members: list[dict[str, Any]] = [{"name": "Header.xml", "data": _header()}, {"name": "data\\Intensity.data", "data": bytes(NEED)}]
     for m in members:
         if m["name"] == member:
             m["crc"] = zlib.crc32(m["data"]) ^ 1
@@ -240,7 +240,7 @@ def test_an_oversized_header_is_refused_by_its_declared_size(tmp_path: Path) -> 
 
 def test_a_header_lying_about_its_size_is_read_no_further(tmp_path: Path) -> None:
     """A 64 MiB header declaring 100 bytes: at most 100 bytes come out, the CRC fails."""
-    members = [{"name": "Header.xml", "data": b"<Ocity>" + bytes(64 * MIB), "deflate": True, "size": 100}, {"name": "data/Intensity.data", "data": bytes(NEED)}]
+    members: list[dict[str, Any]] = [{"name": "Header.xml", "data": b"<Ocity>" + bytes(64 * MIB), "deflate": True, "size": 100}, {"name": "data/Intensity.data", "data": bytes(NEED)}]
     path = _zip(tmp_path / "liar.oct", members)
     err, peak = _peak(lambda: oct_.load_volume(path))
     assert isinstance(err, ValueError) and "Bad CRC-32" in str(err), err
@@ -287,7 +287,8 @@ def test_max_bytes_is_checked_and_admits_a_scan_of_that_size(tmp_path: Path) -> 
     path = _oct(tmp_path / "ok.oct")
     assert oct_.load_volume(path, max_bytes=NEED).volume.shape == SHAPE
     _refused(path, "more than max_bytes=65535", max_bytes=NEED - 1)
-    for bad, exc in [(0, ValueError), (-1, ValueError), (1.5, TypeError), (True, TypeError), ("4GiB", TypeError)]:
+    cases: list[tuple[Any, type[Exception]]] = [(0, ValueError), (-1, ValueError), (1.5, TypeError), (True, TypeError), ("4GiB", TypeError)]
+    for bad, exc in cases:
         with pytest.raises(exc, match="max_bytes"):
             oct_.load_volume(path, max_bytes=bad)
 
