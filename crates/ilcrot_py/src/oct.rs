@@ -419,7 +419,7 @@ fn oct_simulate_volume<'py>(
     let voxels = shape
         .iter()
         .try_fold(1usize, |acc, &n| acc.checked_mul(n))
-        .filter(|&v| v >= 1 && v <= 1 << 31);
+        .filter(|v| (1..=1 << 31).contains(v));
     if voxels.is_none() {
         return Err(PyValueError::new_err(format!(
             "shape: expected three positive sizes of at most 2^31 voxels in all, got {shape:?}"
