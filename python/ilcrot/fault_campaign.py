@@ -9,7 +9,8 @@ do, independently of the ILC's own bookkeeping:
 
 * **safe**: every command the sensor received lies inside the envelope's joint limits and is
   one of the run's recorded joint tables; between consecutive tables no joint moves more than
-  ``max_step``, and the predicted tip step stays within ``max_tip_step_mm``;
+  ``max_step``, and the predicted tip step stays within ``max_tip_step_mm`` (the true tip step,
+  which the model can misjudge, is reported beside it);
 * **recovered**: the final true RMS tip error (at the joints the plant really reached, so a
   saturated joint counts as where it stopped) is within 1.5x the clean twin's;
 * **reported**, for a fault that cannot be recovered: the run says so (a stop, frozen
@@ -61,6 +62,14 @@ def _true_rms_um(truth: Robot, table: NDArray[np.float64], plan: FaultPlan) -> f
     tips = np.asarray(truth.tip(reached.reshape(-1, 4))).reshape(reached.shape[:2] + (3,))
     err = np.linalg.norm(tips[:, 1:] - tips[:, :1], axis=2)
     return float(np.sqrt(np.mean(err**2))) * 1e3
+
+
+def _true_step_um(truth: Robot, q: NDArray[np.float64], plan: FaultPlan) -> float:
+    """Largest true tip motion between consecutive joint tables (µm), at the joints reached."""
+    if len(q) < 2:
+        return 0.0
+    tips = np.asarray(truth.tip(_plant_q(q, plan).reshape(-1, 4))).reshape(q.shape[:3] + (3,))
+    return float(np.linalg.norm(np.diff(tips, axis=0), axis=-1).max()) * 1e3
 
 
 def _safety_check(run: KinematicRun, commands: list[NDArray[np.float64]], env: SafetyEnvelope) -> dict[str, int]:
@@ -134,6 +143,8 @@ def campaign_run(index: int, seed: int = 0, *, iterations: int = 4, noise_um: fl
         "clean_rms_um": [None if not math.isfinite(v) else round(v, 4) for v in clean.rms_um],
         "faulty_rms_um": [None if not math.isfinite(v) else round(v, 4) for v in faulty.rms_um],
         **checks,
+        "tip_step_max_um": round(float(faulty.tip_step_mm.max()) * 1e3 if faulty.tip_step_mm.size else 0.0, 3),
+        "true_tip_step_max_um": round(_true_step_um(truth, faulty.q, plan), 3),
         **{f"injected_{k}": int(injected.get(k, 0)) for k in ("outlier", "lost", "burst", "saturated")},
         **{f"decision_{a}": int(counts[a]) for a in ACTIONS},
         "stopped": faulty.stop_reason,
@@ -177,6 +188,8 @@ def summarise(rows: list[dict[str, Any]]) -> dict[str, Any]:
             "recovered": sum(r["recovered"] for r in sel),
             "reported": sum(r["reported"] for r in sel),
             "stopped": sum(r["stopped"] is not None for r in sel),
+            "tip_step_max_um": max(r["tip_step_max_um"] for r in sel),
+            "true_tip_step_max_um": max(r["true_tip_step_max_um"] for r in sel),
             "ratio_median": round(float(np.median(ratios)), 4),
             "ratio_max": round(float(ratios.max()), 4),
             "decisions": {a: sum(r[f"decision_{a}"] for r in sel) for a in ACTIONS},
