@@ -149,3 +149,21 @@ fn degenerate_inputs_are_errors_not_panics() {
     let same = vec![[1.0, 2.0, 3.0]; 20];
     assert!(fit_cylinder(&same, &FitOptions::default()).is_err());
 }
+
+/// A shape whose voxel count overflows usize is refused by name, not wrapped or panicked on.
+#[test]
+fn a_shape_whose_voxel_count_overflows_is_refused() {
+    let needle = oct_geom::Needle {
+        tip_um: [100.0, 100.0, 100.0],
+        axis: [0.0, 0.0, 1.0],
+        radius_um: 50.0,
+        bevel_deg: 90.0,
+        bevel_roll_deg: 0.0,
+        shaft_length_um: 500.0,
+    };
+    for shape in [[1usize << 32, 1 << 32, 1], [usize::MAX, 2, 1], [1 << 31, 2, 1]] {
+        let model = oct_geom::ScanModel::new(shape, [8.0, 8.0, 4.0], 0);
+        let err = oct_geom::simulate(&needle, &model).unwrap_err();
+        assert!(err.to_string().contains("shape"), "{err}");
+    }
+}
