@@ -82,7 +82,10 @@ impl ScanModel {
     fn check(&self) -> Result<()> {
         let bad = |name: &'static str, reason: String| Err(OctError::Value { name, reason });
         // checked: a plain product wraps (release) or panics (debug) for huge shapes
-        let voxels = self.shape.iter().try_fold(1usize, |acc, &n| acc.checked_mul(n));
+        let voxels = self
+            .shape
+            .iter()
+            .try_fold(1usize, |acc, &n| acc.checked_mul(n));
         if self.shape.contains(&0) || voxels.is_none_or(|n| n > 1 << 31) {
             return bad(
                 "shape",

@@ -161,7 +161,11 @@ fn a_shape_whose_voxel_count_overflows_is_refused() {
         bevel_roll_deg: 0.0,
         shaft_length_um: 500.0,
     };
-    for shape in [[1usize << 32, 1 << 32, 1], [usize::MAX, 2, 1], [1 << 31, 2, 1]] {
+    for shape in [
+        [1usize << 32, 1 << 32, 1],
+        [usize::MAX, 2, 1],
+        [1 << 31, 2, 1],
+    ] {
         let model = oct_geom::ScanModel::new(shape, [8.0, 8.0, 4.0], 0);
         let err = oct_geom::simulate(&needle, &model).unwrap_err();
         assert!(err.to_string().contains("shape"), "{err}");
