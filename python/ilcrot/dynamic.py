@@ -21,6 +21,7 @@ norm-optimal update beside phase-only.
 
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
 import math
 from dataclasses import dataclass, field
@@ -31,6 +32,7 @@ from numpy.typing import NDArray
 
 from ilcrot import _core
 from ilcrot.dynamic_certificate import Certificate, ConvergenceWarning, certify
+from ilcrot.dynamic_checks import integer, real, samples, servo_output, signal
 from ilcrot.saturation import InfeasibleSegment, dilate, dilate_rows, runs
 from ilcrot.servo import JointServo, ServoParams
 
@@ -57,6 +59,13 @@ class ActuatorLimits:
     position_min: float
     position_max: float
     rate_limit: float
+
+    def __post_init__(self) -> None:
+        lo = real("position_min", self.position_min)
+        hi = real("position_max", self.position_max)
+        if not lo < hi:
+            raise ValueError(f"position_min: expected below position_max = {hi:g}, got {lo:g}")
+        real("rate_limit", self.rate_limit, lo=0.0, lo_open=True)
 
     @classmethod
     def of(cls, p: ServoParams) -> ActuatorLimits:
@@ -90,6 +99,18 @@ class Identification:
     settle_s: float = 0.2
     duration_s: float = 1.5
     repeats: int = 4
+
+    def __post_init__(self) -> None:
+        if self.step is not None:
+            if isinstance(self.step, (str, bytes)) or not isinstance(self.step, (collections.abc.Sequence, np.ndarray)):
+                raise TypeError(f"identification.step: expected a sequence of step heights or None, got {self.step!r}")
+            steps = tuple(real("identification.step", v) for v in self.step)
+            if not steps or any(v == 0.0 for v in steps):
+                raise ValueError(f"identification.step: expected non-zero step heights, got {self.step!r}")
+            object.__setattr__(self, "step", steps)
+        real("identification.settle_s", self.settle_s, lo=0.0)
+        real("identification.duration_s", self.duration_s, lo=0.0, lo_open=True)
+        integer("identification.repeats", self.repeats, 1, 1000)
 
 
 @dataclass(frozen=True)
@@ -142,16 +163,27 @@ class DynamicILCConfig:
     n_freq: int = 2049
 
     def __post_init__(self) -> None:
-        if self.method not in ("phase_only", "norm_optimal"):
+        if not isinstance(self.method, str) or self.method not in ("phase_only", "norm_optimal"):
             raise ValueError(
                 f"method: expected 'phase_only' or 'norm_optimal', got {self.method!r}"
             )
-        if not math.isfinite(self.learning_gain) or self.learning_gain <= 0:
-            raise ValueError(f"learning_gain: expected a positive gain, got {self.learning_gain}")
-        if self.taps < 1:
-            raise ValueError(f"taps: expected at least 1, got {self.taps}")
-        if not (math.isfinite(self.rho) and self.rho > 0):
-            raise ValueError(f"rho: expected a positive weight, got {self.rho}")
+        real("learning_gain", self.learning_gain, lo=0.0, lo_open=True)
+        integer("taps", self.taps, 1)
+        if self.window is not None and (not isinstance(self.window, str) or self.window != "blackmanharris"):
+            raise ValueError(f"window: expected None or 'blackmanharris', got {self.window!r}")
+        if self.cutoff_hz is not None:
+            real("cutoff_hz", self.cutoff_hz, lo=0.0, lo_open=True)
+        integer("order", self.order, 1)
+        real("rho", self.rho, lo=0.0, lo_open=True)
+        if not isinstance(self.saturation_aware, (bool, np.bool_)):
+            raise TypeError(f"saturation_aware: expected a bool, got {self.saturation_aware!r}")
+        real("position_margin", self.position_margin, lo=0.0, hi=0.5, hi_open=True)
+        real("rate_margin", self.rate_margin, lo=0.0, hi=1.0, hi_open=True)
+        if not isinstance(self.identification, Identification):
+            raise TypeError(
+                f"identification: expected an ilcrot.dynamic.Identification, got {type(self.identification).__name__}"
+            )
+        integer("n_freq", self.n_freq, 2, 2**20)
 
 
 @dataclass(frozen=True)
@@ -180,16 +212,19 @@ class DynamicProblem:
     units: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        r = np.asarray(self.reference, dtype=np.float64)
+        r = signal("reference", self.reference)
         if r.ndim == 1:
             r = r[None, :]
-        if r.ndim != 2 or r.shape[1] < 2:
-            raise ValueError(f"reference: expected shape (n_joints, n), got {r.shape}")
-        if not np.all(np.isfinite(r)):
-            raise ValueError("reference: expected finite values, got NaN or infinity")
+        if r.ndim != 2 or r.shape[0] < 1 or r.shape[1] < 2:
+            raise ValueError(f"reference: expected shape (n_joints, n) with n >= 2, got {r.shape}")
         object.__setattr__(self, "reference", r)
-        if not (math.isfinite(self.fs_hz) and self.fs_hz > 0):
-            raise ValueError(f"fs_hz: expected a positive sampling rate, got {self.fs_hz}")
+        if not callable(getattr(self.servo, "run", None)):
+            raise TypeError(f"servo: expected a JointServo with run(u), got {type(self.servo).__name__}")
+        real("fs_hz", self.fs_hz, lo=0.0, lo_open=True)
+        if self.limits is not None:
+            if not isinstance(self.limits, (tuple, list)) or not all(isinstance(x, ActuatorLimits) for x in self.limits):
+                raise TypeError(f"limits: expected a tuple of ActuatorLimits (one per joint) or None, got {self.limits!r}")
+            object.__setattr__(self, "limits", tuple(self.limits))
         params: Sequence[ServoParams] | None = getattr(self.servo, "params", None)
         nj = r.shape[0]
         if self.limits is None and params is not None:
@@ -200,10 +235,19 @@ class DynamicProblem:
         if self.units is None:
             units = tuple(p.unit for p in params) if params else ("rad",) * nj
             object.__setattr__(self, "units", units)
+        for name in ("names", "units"):
+            v = getattr(self, name)
+            if isinstance(v, str) or not isinstance(v, (tuple, list)) or not all(isinstance(x, str) for x in v):
+                raise TypeError(f"{name}: expected a tuple of str (one per joint) or None, got {v!r}")
+            object.__setattr__(self, name, tuple(v))
         for name in ("limits", "names", "units"):
             v = getattr(self, name)
             if v is not None and len(v) != nj:
                 raise ValueError(f"{name}: expected one entry per joint ({nj}), got {len(v)}")
+        if len(set(self.names or ())) != nj:  # segments find their joint by name
+            raise ValueError(f"names: expected distinct joint names, got {self.names!r}")
+        if any(u not in ("rad", "mm") for u in self.units or ()):
+            raise ValueError(f"units: expected 'rad' or 'mm' per joint, got {self.units!r}")
 
 
 @dataclass(frozen=True)
@@ -247,13 +291,17 @@ class DynamicILC:
     """The dynamic ILC of one problem with one algorithm (see the module docstring)."""
 
     def __init__(self, problem: DynamicProblem, config: DynamicILCConfig | None = None) -> None:
+        if not isinstance(problem, DynamicProblem):
+            raise TypeError(f"problem: expected a DynamicProblem, got {type(problem).__name__}")
+        if config is not None and not isinstance(config, DynamicILCConfig):
+            raise TypeError(f"config: expected a DynamicILCConfig or None, got {type(config).__name__}")
         self.problem = problem
         self.config = config or DynamicILCConfig()
         n = problem.reference.shape[1]
         if self.config.cutoff_hz is not None and n <= 3 * (self.config.order + 1):
             raise ValueError(
-                f"reference: expected more than {3 * (self.config.order + 1)} samples for the "
-                f"Q filter's padding, got {n}"
+                f"reference, order: an order-{self.config.order} Q filter needs more than "
+                f"{3 * (self.config.order + 1)} samples for its padding; the reference has {n}"
             )
         self.h: Array | None = None
         self.delay_samples: NDArray[np.int64] | None = None
@@ -276,6 +324,16 @@ class DynamicILC:
             raise ValueError("identification.step: give step heights or actuator limits")
         return np.array([0.01 * (x.position_max - x.position_min) for x in lim])
 
+    def _check_gain(self, settled: Array) -> None:
+        """Refuse step responses that do not settle near the step (``settled``: per joint, in
+        step heights)."""
+        for j in np.flatnonzero(~((settled > 0.5) & (settled < 2.0))):
+            raise ValueError(
+                f"servo: the step response of {(self.problem.names or ())[j]} settles at {settled[j]:.4g} "
+                "times the step, expected about 1 (a position servo); check that run(u) returns positions "
+                "in the units of u (rad / mm), and that identification.duration_s covers the settling"
+            )
+
     def identify(self) -> Array:
         """Identify each joint's FIR ``h`` (n_joints, taps) from averaged step runs.
 
@@ -286,27 +344,38 @@ class DynamicILC:
         p, c = self.problem, self.config
         ident = c.identification
         fs = p.fs_hz
-        settle = max(1, int(round(ident.settle_s * fs)))
-        length = int(round(ident.duration_s * fs))
+        settle = max(1, samples("identification.settle_s", ident.settle_s, fs))
+        length = samples("identification.duration_s", ident.duration_s, fs)
         if length < c.taps:
             raise ValueError(
                 f"identification.duration_s: expected at least taps/fs = {c.taps / fs} s, "
                 f"got {ident.duration_s}"
             )
-        if ident.repeats < 1:
-            raise ValueError(f"identification.repeats: expected >= 1, got {ident.repeats}")
         steps = self._steps()
         r0 = p.reference[:, :1]
         u = np.repeat(r0, settle + length, axis=1)
         u[:, settle:] += steps[:, None]
         g = np.zeros((r0.shape[0], length))
         for _ in range(ident.repeats):
-            y = np.asarray(p.servo.run(u), dtype=np.float64)
+            y = servo_output(p.servo.run(u.copy()), u, p.names or ())
             base = y[:, :settle].mean(axis=1, keepdims=True)
-            g += (y[:, settle:] - base) / steps[:, None]
+            resp = (y[:, settle:] - base) / steps[:, None]
+            g += resp
             if p.limits is not None:
+                # A servo answering in other units also looks like a step too large: where the
+                # commanded step stays inside the limits, a gain far from 1 is the servo's.
+                inside = np.array([lim.position_min <= u[j].min() and u[j].max() <= lim.position_max
+                                   for j, lim in enumerate(p.limits)])
+                self._check_gain(np.where(inside, resp[:, -50:].mean(axis=1), 1.0))
                 speed = np.abs(np.diff(y, axis=1)).max(axis=1) * fs
                 for j, lim in enumerate(p.limits):
+                    rest = y[j, :settle]
+                    if rest.max() > lim.position_max or rest.min() < lim.position_min:
+                        raise ValueError(
+                            f"servo: run(u) reports {p.names[j]} at {rest.mean():.4g} before the step, "  # type: ignore[index]
+                            f"outside its position limits {lim.position_min:.4g}..{lim.position_max:.4g} "
+                            f"(commanded {u[j, 0]:.4g}); check the units of run(u)'s output and the limits"
+                        )
                     if speed[j] > 0.5 * lim.rate_limit or y[j].max() >= lim.position_max or (
                         y[j].min() <= lim.position_min
                     ):
@@ -317,8 +386,13 @@ class DynamicILC:
                         )
         g /= ident.repeats
         h = np.asarray(_core.fir_from_step(g, c.taps, window=c.window))
+        # A position servo settles at the step it is given (DC gain 1). Far from 1: run(u)
+        # returns other units (deg for rad, encoder counts, um for mm), nothing, or a joint
+        # still moving at the end of the step run. Learning from such an h would be wrong.
+        settled = g[:, -50:].mean(axis=1)
+        self._check_gain(settled)
         # Delay estimate: first sample where the step response passes 2 % of its final value.
-        final = np.maximum(np.abs(g[:, -50:].mean(axis=1)), 1e-12)
+        final = np.maximum(np.abs(settled), 1e-12)
         self.delay_samples = np.array(
             [int(np.argmax(np.abs(g[j]) > 0.02 * final[j])) for j in range(g.shape[0])]
         )
@@ -336,7 +410,12 @@ class DynamicILC:
         names = p.names or ()
         true_h = None
         if hasattr(p.servo, "impulse_response"):
-            true_h = np.asarray(p.servo.impulse_response(max(4 * c.taps, 4000)))
+            true_h = signal("servo: impulse_response(taps)", p.servo.impulse_response(max(4 * c.taps, 4000)))
+            if true_h.ndim != 2 or true_h.shape[0] != self.h.shape[0] or true_h.shape[1] < 1:
+                raise ValueError(
+                    f"servo: impulse_response(taps) must return (n_joints, taps) = "
+                    f"({self.h.shape[0]}, taps), got {true_h.shape}"
+                )
         certs: list[Certificate] = []
         kw = dict(method=c.method, rho=c.rho, cutoff_hz=c.cutoff_hz, fs_hz=p.fs_hz,
                   order=c.order, n_freq=c.n_freq, warn=warn)
@@ -445,8 +524,9 @@ class DynamicILC:
         """
         import sys
 
-        if iterations < 0:
-            raise ValueError(f"iterations: expected >= 0, got {iterations}")
+        integer("iterations", iterations, 0)
+        if not isinstance(progress, (bool, np.bool_)):
+            raise TypeError(f"progress: expected a bool, got {progress!r}")
         p, c = self.problem, self.config
         r = p.reference
         if self.h is None:
@@ -462,7 +542,7 @@ class DynamicILC:
         commands, outputs, errors = [], [], []
         out_frozen = np.zeros(r.shape, dtype=bool)
         for k in range(iterations + 1):
-            y = np.asarray(p.servo.run(u), dtype=np.float64)
+            y = servo_output(p.servo.run(u.copy()), u, p.names or ())
             e = r - y
             commands.append(u)
             outputs.append(y)
@@ -522,9 +602,12 @@ class DynamicILC:
     def noise_floor(self, command: Array, repeats: int = 2) -> Array:
         """Non-repeatable noise floor per joint: ``max |y_a - y_b| / sqrt(2)`` over pairs of
         runs of the same ``command`` (what a lab can measure on its robot too)."""
-        if repeats < 2:
-            raise ValueError(f"repeats: expected >= 2, got {repeats}")
-        ys = [np.asarray(self.problem.servo.run(command)) for _ in range(repeats)]
+        integer("repeats", repeats, 2, 1000)
+        u = signal("command", command)
+        if u.shape != self.problem.reference.shape:
+            raise ValueError(f"command: expected the reference's shape {self.problem.reference.shape}, got {u.shape}")
+        names = self.problem.names or ()
+        ys = [servo_output(self.problem.servo.run(u.copy()), u, names) for _ in range(repeats)]
         diffs = [np.abs(ys[i] - ys[i + 1]).max(axis=1) / math.sqrt(2) for i in range(repeats - 1)]
         return np.mean(diffs, axis=0)
 

@@ -34,8 +34,13 @@ __all__ = [
     "ScanStats",
     "SimulatedOct",
     "TipSensor",
+    "check_tip",
     "default_oct_from_robot",
 ]
+
+#: Largest tip coordinate accepted from a sensor, mm (a physical length is far below it; as
+#: in :mod:`ilcrot.metrics`, squares and differences of such values cannot overflow).
+_MAX_TIP_MM = 1e150
 
 
 @runtime_checkable
@@ -45,7 +50,7 @@ class TipSensor(Protocol):
     ``measure(q)`` takes ``q`` (4,) = (q1 rad, q2 rad, q3 mm, q4 rad), moves the robot there
     (or assumes it is there), and returns the measured tip (3,) in mm in the robot frame.
     It raises ``ValueError`` (e.g. :class:`ScanRejected`) when it cannot give a trustworthy
-    measurement.
+    measurement. :func:`check_tip` is the check a loop puts on the answer.
     """
 
     def measure(self, q: ArrayLike) -> NDArray[np.float64]: ...
@@ -108,6 +113,31 @@ def _joints(q: ArrayLike) -> NDArray[np.float64]:
     return arr.astype(np.float64)
 
 
+def check_tip(value: Any) -> NDArray[np.float64]:
+    """What a :class:`TipSensor`'s ``measure(q)`` returned, checked: a new (3,) float64 array.
+
+    The sensor is user code (a lab's scanner pipeline), so the loop checks its answer before it
+    learns from it: ``TypeError`` for anything but real numbers (None, str, complex, bool,
+    dict, ...), ``ValueError`` for a ragged sequence, the wrong shape, NaN, ±inf or a value
+    beyond 1e150 mm. Every message starts with ``sensor:``.
+    """
+    what = "sensor: measure(q)"
+    try:
+        raw = np.asarray(value)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{what} must return 3 numbers (mm); it returned a ragged sequence ({exc})") from exc
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{what} must return real numbers (mm), got {type(value).__name__} of dtype {raw.dtype}")
+    if raw.shape != (3,):
+        raise ValueError(f"{what} must return the tip as shape (3,) (mm, robot frame), got shape {raw.shape}")
+    tip = np.array(raw, dtype=np.float64)
+    if not np.isfinite(tip).all():
+        raise ValueError(f"{what} must return 3 finite values (mm), got {tip.tolist()}")
+    if np.abs(tip).max() > _MAX_TIP_MM:
+        raise ValueError(f"{what} returned {tip.tolist()}: not a physical position (|x| <= {_MAX_TIP_MM:g} mm)")
+    return tip
+
+
 def _check_robot(name: str, robot: Any) -> Robot:
     if not isinstance(robot, Robot):
         raise TypeError(f"{name}: expected an ilcrot.Robot, got {type(robot).__name__}")
@@ -158,7 +188,12 @@ class DirectSensor:
     def __init__(self, truth: Robot, noise_um: float = 3.0, seed: int = 0) -> None:
         self.truth = _check_robot("truth", truth)
         self.noise_um = _nonneg("noise_um", noise_um)
-        self._rng = np.random.default_rng(seed)
+        if isinstance(seed, (bool, np.bool_, float, str, bytes)):
+            raise TypeError(f"seed: expected a non-negative int, got {seed!r}")
+        try:
+            self._rng = np.random.default_rng(seed)
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"seed: expected a non-negative int, got {seed!r} ({exc})") from exc
         self._seed = int(seed) if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None
         self.stats = ScanStats()
 

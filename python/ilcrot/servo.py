@@ -42,7 +42,10 @@ class JointServo(Protocol):
     """What the dynamic ILC needs from a robot: run a command trajectory, return the encoders.
 
     ``run(u)`` takes commands of shape (n_joints, n_samples) at the servo's sampling rate
-    (rad / mm) and returns the measured joint trajectories of the same shape.
+    (rad / mm) and returns the measured joint trajectories of the same shape. The dynamic ILC
+    hands it a copy (it may write into ``u``), copies and checks the answer
+    (:func:`ilcrot.dynamic_checks.servo_output`: real, finite, ``u``'s shape), and lets the
+    servo's own exceptions through unchanged.
     """
 
     def run(self, u: Array) -> Array:  # pragma: no cover - protocol
