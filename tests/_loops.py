@@ -86,7 +86,7 @@ def _gen(a: np.ndarray) -> Iterator[float]:
 
 Fault = Callable[[np.ndarray, int], Any]
 
-#: Answers a sensor must be refused for, today, with a ValueError/TypeError naming ``sensor``.
+#: Answers a sensor must be refused for with a ValueError/TypeError naming ``sensor``.
 SENSOR_REFUSED: dict[str, Fault] = {
     "nan": lambda t, n: np.array([math.nan, t[1], t[2]]),
     "inf": lambda t, n: np.array([t[0], math.inf, t[2]]),
@@ -99,6 +99,16 @@ SENSOR_REFUSED: dict[str, Fault] = {
     "empty": lambda t, n: np.array([]),
     "None": lambda t, n: None,
     "list of 4": lambda t, n: [*t.tolist(), 0.0],
+    # L1 (fixed): not three real numbers
+    "str": lambda t, n: "tip",
+    "str array": lambda t, n: t.astype(str),
+    "dict": lambda t, n: {"x": t[0]},
+    "generator": lambda t, n: _gen(t),
+    "ragged": lambda t, n: [t[0], [t[1]], t[2]],
+    "complex (0j)": lambda t, n: t + 0j,
+    "complex (1j)": lambda t, n: t + 1j,
+    "bool": lambda t, n: np.array([True, False, True]),
+    "1e301 (overflows)": lambda t, n: (np.abs(t) + 1.0) * 1e301,
 }
 #: Answers that are fine: real numbers of shape (3,), in any container or real dtype.
 SENSOR_BENIGN: dict[str, Fault] = {
@@ -108,19 +118,6 @@ SENSOR_BENIGN: dict[str, Fault] = {
     "int64 (1 mm quantum)": lambda t, n: np.round(t).astype(np.int64),
     "strided view": lambda t, n: np.repeat(t, 2)[::2],
 }
-#: Answers the kinematic loop does not refuse yet (finding L1): each must become a named error.
-SENSOR_OPEN: dict[str, Fault] = {
-    "str": lambda t, n: "tip",
-    "str array": lambda t, n: t.astype(str),
-    "dict": lambda t, n: {"x": t[0]},
-    "generator": lambda t, n: _gen(t),
-    "ragged": lambda t, n: [t[0], [t[1]], t[2]],
-    "complex (0j)": lambda t, n: t + 0j,
-    "complex (1j)": lambda t, n: t + 1j,
-    "bool": lambda t, n: np.array([True, False, True]),
-    "1e301 (overflows)": lambda t, n: t * 1e300,
-}
-
 #: Answers a servo must be refused for with a ValueError/TypeError naming ``servo``.
 SERVO_REFUSED: dict[str, Fault] = {
     "nan": lambda y, n: np.where(np.arange(y.shape[1]) == y.shape[1] // 2, math.nan, y),

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pytest
 from _loops import (
-    DYN_CONFIG, GRID, IDENT, NOMINAL, SENSOR_BENIGN, SENSOR_OPEN, SENSOR_REFUSED, SERVO_BENIGN,
+    DYN_CONFIG, GRID, IDENT, NOMINAL, SENSOR_BENIGN, SENSOR_REFUSED, SERVO_BENIGN,
     SERVO_REFUSED, TRUTH, USER_EXCEPTIONS, FaultySensor, FaultyServo, designed_warnings_ignored,
     quiet, raising, reference,
 )
@@ -43,10 +43,14 @@ NAN, INF = math.nan, math.inf
 
 def _kinematic_ok(k: int) -> Any:
     def validate(run: Any) -> None:
+        # k updates, or fewer if the safety envelope stopped the run (an odd setting, e.g. a
+        # noise of 1 nm against the sensor's 3 um: no scan agrees with its prediction)
         nd, nr = GRID.shape
-        assert run.q.shape == (k + 1, nd, nr, 4) and np.isfinite(run.q).all()
-        assert run.tips_mm.shape == (k + 1, nd, nr, 3) and np.isfinite(run.tips_mm).all()
-        assert len(run.rms_um) == k + 1 and all(math.isfinite(v) for v in run.rms_um + run.max_um)
+        rounds = k + 1 if not run.stopped else run.q.shape[0]
+        assert 1 <= rounds <= k + 1 and run.q.shape == (rounds, nd, nr, 4) and np.isfinite(run.q).all()
+        # a skipped point's tip is NaN (never applied); nothing is infinite
+        assert run.tips_mm.shape == (rounds, nd, nr, 3) and not np.isinf(run.tips_mm).any()
+        assert len(run.rms_um) == rounds and all(math.isfinite(v) or run.stopped for v in run.rms_um + run.max_um)
 
     return validate
 
@@ -84,11 +88,11 @@ def test_kinematic_loop_names_the_sensor_for_every_wrong_answer(kind: str, start
 
 
 @SETTINGS
-@given(kind=st.sampled_from(sorted({**SENSOR_FUZZED, **SENSOR_OPEN})),
+@given(kind=st.sampled_from(sorted(SENSOR_FUZZED)),
        tip=st.lists(st.floats(-50, 50), min_size=3, max_size=3))
 def test_check_tip_takes_three_real_numbers_and_names_the_sensor_otherwise(kind: str, tip: list[float]) -> None:
     """The check a loop (or a lab's own code) puts on a sensor's answer: ilcrot.sensors.check_tip."""
-    answer = {**SENSOR_FUZZED, **SENSOR_OPEN}[kind](np.array(tip), 1)
+    answer = SENSOR_FUZZED[kind](np.array(tip), 1)
     ok, out = check("sensors.check_tip", check_tip, answer, names=["sensor"], must_succeed=kind in SENSOR_BENIGN)
     assert ok == (kind in SENSOR_BENIGN), f"{kind}: {out!r}"
     if ok:
@@ -109,14 +113,6 @@ def test_kinematic_loop_refuses_each_wrong_sensor_answer(kind: str) -> None:
         quiet(_k_run)(FaultySensor(SENSOR_REFUSED[kind], start=5))
 
 
-@pytest.mark.xfail(strict=True, reason="L1: the kinematic loop casts the sensor's answer with np.asarray(dtype=float64)")
-@pytest.mark.parametrize("kind", sorted(SENSOR_OPEN))
-def test_kinematic_loop_refuses_sensor_answers_that_are_not_three_real_numbers(kind: str) -> None:
-    with pytest.raises((ValueError, TypeError), match=r"\bsensor\b"):
-        quiet(_k_run)(FaultySensor(SENSOR_OPEN[kind], start=5))
-
-
-@pytest.mark.xfail(strict=True, reason="L2: scans are averaged before they are checked: numpy's ragged-array error")
 @pytest.mark.parametrize("kind", ["None", "shape (4,)", "shape (2,)", "empty"])
 def test_a_wrong_answer_among_averaged_scans_names_the_sensor(kind: str) -> None:
     with pytest.raises((ValueError, TypeError), match=r"\bsensor\b"):
@@ -132,7 +128,6 @@ def test_kinematic_loop_lets_the_sensors_own_exceptions_through_unchanged(name: 
     assert got.value is exc
 
 
-@pytest.mark.xfail(strict=True, reason="L3: measure(q) gets a view into the loop's joint table")
 def test_a_sensor_that_writes_into_q_cannot_change_the_joint_table() -> None:
     class Clipping(FaultySensor):  # e.g. a driver that clips the request to its limits in place
         def measure(self, q: Any) -> Any:
@@ -144,7 +139,6 @@ def test_a_sensor_that_writes_into_q_cannot_change_the_joint_table() -> None:
     np.testing.assert_array_equal(dirty.q, clean.q)
 
 
-@pytest.mark.xfail(strict=True, reason="L4: no joint limits or trust region: a sensor in um drives q3 to 4e5 mm")
 @pytest.mark.parametrize("scale", [1e3, 1e6])
 def test_a_sensor_in_micrometres_never_gets_joints_outside_the_servo_limits(scale: float) -> None:
     sensor = FaultySensor(lambda t, n: t * scale, start=1)
@@ -219,7 +213,6 @@ def test_kinematic_algorithm_field_combinations(picks: list[tuple[str, str, Any]
           must_succeed=all(kinds[n] == G for n in fields) and not clash, validate=_kinematic_ok(1))
 
 
-@pytest.mark.xfail(strict=True, reason="L5: extreme algorithm values crash the loop or blame another name")
 @pytest.mark.parametrize(("name", "value"), K_ALGORITHM_OPEN, ids=[f"{n}={v!r}" for n, v in K_ALGORITHM_OPEN])
 def test_extreme_algorithm_values_are_named_errors_or_runs(name: str, value: Any) -> None:
     try:
@@ -287,11 +280,10 @@ def test_kinematic_grid_takes_increasing_finite_axes_only(depth: list[float], ro
           must_succeed=valid(d, 1) and valid(r, 2))
 
 
-@pytest.mark.xfail(strict=True, reason="L6: these problem and run() values reach numpy or Rust unchecked")
 @pytest.mark.parametrize("case", ["home ragged", "home 1e300", "grid 1e300", "grid ragged", "truth 3 joints", "progress=3"])
 def test_problem_values_that_slip_through_are_named_errors(case: str) -> None:
-    names = case.split()[0].split("=")[:1]
-    with pytest.raises((ValueError, TypeError), match=rf"\b{names[0]}\b"):
+    name = "depth_mm" if case == "grid ragged" else case.split()[0].split("=")[0]  # KinematicGrid's own argument
+    with pytest.raises((ValueError, TypeError), match=rf"\b{name}\b"):
         with designed_warnings_ignored():
             if case == "home ragged":
                 KinematicProblem(NOMINAL, FaultySensor(), GRID, home=[0.0, [1.0], 0.0, 0.0])

@@ -12,8 +12,9 @@ import numpy as np
 __all__ = ["integer", "real", "reals"]
 
 
-def real(name: str, value: Any, *, lo: float | None = None, lo_open: bool = False) -> float:
-    """A finite real number, ``>= lo`` (``> lo`` with ``lo_open``) if ``lo`` is given."""
+def real(name: str, value: Any, *, lo: float | None = None, lo_open: bool = False, hi: float | None = None) -> float:
+    """A finite real number, ``>= lo`` (``> lo`` with ``lo_open``) if ``lo`` is given, and
+    ``<= hi`` if ``hi`` is."""
     if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
         raise TypeError(f"{name}: expected a real number, got {value!r}")
     v = float(value)
@@ -21,15 +22,19 @@ def real(name: str, value: Any, *, lo: float | None = None, lo_open: bool = Fals
         raise ValueError(f"{name}: expected a finite number, got {value!r}")
     if lo is not None and (v <= lo if lo_open else v < lo):
         raise ValueError(f"{name}: expected a number {'>' if lo_open else '>='} {lo}, got {value!r}")
+    if hi is not None and v > hi:
+        raise ValueError(f"{name}: expected a number <= {hi:g}, got {value!r}")
     return v
 
 
-def integer(name: str, value: Any, lo: int) -> int:
-    """An int (not a bool) ``>= lo``."""
+def integer(name: str, value: Any, lo: int, hi: int | None = None) -> int:
+    """An int (not a bool) ``>= lo`` (and ``<= hi`` if given)."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name}: expected an int, got {value!r}")
     if value < lo:
         raise ValueError(f"{name}: expected an int >= {lo}, got {value!r}")
+    if hi is not None and value > hi:
+        raise ValueError(f"{name}: expected an int <= {hi}, got {value!r}")
     return int(value)
 
 

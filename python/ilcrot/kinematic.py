@@ -74,7 +74,10 @@ class ConvergenceError(ValueError):
 
 
 def _axis(name: str, values: ArrayLike) -> tuple[float, ...]:
-    arr = np.asarray(values)
+    try:
+        arr = np.asarray(values)
+    except ValueError as exc:  # ragged nesting
+        raise ValueError(f"{name}: expected a flat sequence of real numbers ({exc})") from exc
     if arr.dtype.kind not in "iuf":
         raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
     arr = arr.astype(np.float64).ravel()
@@ -177,12 +180,17 @@ class KinematicProblem:
             raise TypeError(f"sensor: expected a TipSensor with measure(q), got {type(self.sensor).__name__}")
         if not isinstance(self.grid, KinematicGrid):
             raise TypeError(f"grid: expected a KinematicGrid, got {type(self.grid).__name__}")
-        h = np.asarray(self.home)
+        try:
+            h = np.asarray(self.home)
+        except ValueError as exc:  # ragged nesting
+            raise ValueError(f"home: expected 4 finite joint values, got {self.home!r}") from exc
         if h.dtype.kind not in "iuf" or h.shape != (4,) or not np.isfinite(h).all():
             raise ValueError(f"home: expected 4 finite joint values, got {self.home!r}")
         self.home = h.astype(np.float64)
         if self.truth is not None and not isinstance(self.truth, Robot):
             raise TypeError(f"truth: expected an ilcrot.Robot or None, got {type(self.truth).__name__}")
+        if self.truth is not None and self.truth.n_joints != 4:
+            raise ValueError(f"truth: expected 4 joints (q1, q2, q3, q4), got {self.truth.n_joints}")
 
 
 @dataclass(frozen=True)
@@ -197,7 +205,7 @@ class KinematicAlgorithm:
     jacobian : {"central", "analytic"}
         Nominal Jacobian over q1..q3: the paper's central difference or the analytic one.
     step : float, optional
-        Central-difference step (rad or mm); default ∛ε·max(1, |q|).
+        Central-difference step (rad or mm, at most 1); default ∛ε·max(1, |q|).
     damping : float
         Largest damped-least-squares damping λ (mm per joint unit) near singular poses.
     condition_limit : float
@@ -205,7 +213,7 @@ class KinematicAlgorithm:
     inner_tolerance_mm : float
         The inner loop stops when the nominal model predicts the commanded correction to this.
     max_inner_iterations : int
-        Inner Newton steps at most (1: the paper's single linear step).
+        Inner Newton steps at most (1: the paper's single linear step; at most 100 000).
     learn_jacobian : bool
         Use the Jacobian learned from the measured tip motions (multi-secant Broyden) in the
         update. It is *estimated* in every case, for the convergence check.
@@ -214,12 +222,12 @@ class KinematicAlgorithm:
         correction J* − J_nom varies slowly over the grid. 0 keeps each point to its own pairs.
     jacobian_prior : float
         Prior relative uncertainty of the nominal Jacobian (0.3 = 30 %): with the noise it sets
-        how many measurements it takes to move the learned Jacobian.
+        how many measurements it takes to move the learned Jacobian (1e-6 .. 1e6).
     noise_um : float
         Expected measurement noise per axis (µm), for the regularisation and for telling
-        divergence from noise.
+        divergence from noise (1e-6 .. 1e6 µm); the safety envelope's gates scale with it.
     scan_averages : int
-        Scans averaged per measurement (where the noise floor is the limit).
+        Scans averaged per measurement (where the noise floor is the limit; at most 10 000).
     reference_averages : int, optional
         Scans averaged for the reference tips (default 2 × ``scan_averages``).
     on_violation : {"warn", "raise"}
@@ -247,22 +255,23 @@ class KinematicAlgorithm:
         if self.jacobian not in ("central", "analytic"):
             raise ValueError(f"jacobian: expected 'central' or 'analytic', got {self.jacobian!r}")
         if self.step is not None:
-            _real("step", self.step, lo=0.0, lo_open=True)
+            _real("step", self.step, lo=0.0, lo_open=True, hi=1.0)
             if self.jacobian != "central":
                 raise ValueError("step: only used with jacobian='central'")
         _real("damping", self.damping, lo=0.0)
         _real("condition_limit", self.condition_limit, lo=1.0)
         _real("inner_tolerance_mm", self.inner_tolerance_mm, lo=0.0, lo_open=True)
-        _int("max_inner_iterations", self.max_inner_iterations, 1)
+        _int("max_inner_iterations", self.max_inner_iterations, 1, 100_000)
         if not isinstance(self.learn_jacobian, bool):
             raise TypeError(f"learn_jacobian: expected a bool, got {self.learn_jacobian!r}")
         _real("jacobian_pool_deg", self.jacobian_pool_deg, lo=0.0)
         _real("jacobian_pool_mm", self.jacobian_pool_mm, lo=0.0)
-        _real("jacobian_prior", self.jacobian_prior, lo=0.0, lo_open=True)
-        _real("noise_um", self.noise_um, lo=0.0, lo_open=True)
-        _int("scan_averages", self.scan_averages, 1)
+        # bounded so that the regularisation 2·noise²/prior² stays a normal float64
+        _real("jacobian_prior", self.jacobian_prior, lo=1e-6, hi=1e6)
+        _real("noise_um", self.noise_um, lo=1e-6, hi=1e6)
+        _int("scan_averages", self.scan_averages, 1, 10_000)
         if self.reference_averages is not None:
-            _int("reference_averages", self.reference_averages, 1)
+            _int("reference_averages", self.reference_averages, 1, 10_000)
         if self.on_violation not in ("warn", "raise"):
             raise ValueError(f"on_violation: expected 'warn' or 'raise', got {self.on_violation!r}")
 
@@ -453,13 +462,6 @@ class KinematicILC:
         self.safety = safety
 
     # -- pieces ---------------------------------------------------------------------------
-    def _measure(self, q: NDArray[np.float64], averages: int) -> NDArray[np.float64]:
-        tips = [np.asarray(self.problem.sensor.measure(q), dtype=np.float64) for _ in range(averages)]
-        tip = np.mean(tips, axis=0)
-        if tip.shape != (3,) or not np.isfinite(tip).all():
-            raise ValueError(f"sensor: measure(q) must return 3 finite values (mm), got {tip!r}")
-        return tip
-
     def _update(self, q: NDArray[np.float64], e: NDArray[np.float64], correction: NDArray[np.float64] | None, *, gain: float | None = None) -> Any:
         a = self.algorithm
         return _core.kinematic_update(
@@ -641,6 +643,8 @@ class KinematicILC:
             grid.
         """
         k_max = _int("iterations", iterations, 0)
+        if progress is not None and not callable(getattr(progress, "write", None)):
+            raise TypeError(f"progress: expected a text stream with write() or None, got {type(progress).__name__}")
         if state is not None and not isinstance(state, StateStore):
             raise TypeError(f"state: expected an ilcrot.state.StateStore or None, got {type(state).__name__}")
         if not isinstance(resume, bool):
@@ -695,7 +699,10 @@ class KinematicILC:
 
         def kern(x: NDArray[np.float64], width: float) -> NDArray[np.float64]:
             d = x[:, None] - x[None, :]
-            return (d == 0).astype(np.float64) if width == 0 else np.exp(-0.5 * (d / width) ** 2)
+            if width == 0:
+                return (d == 0).astype(np.float64)
+            with np.errstate(over="ignore"):  # a tiny width: exp(-inf) = 0 off the diagonal, exact
+                return np.exp(-0.5 * (d / width) ** 2)
 
         kernel = kern(roll, a.jacobian_pool_deg) * kern(depth, a.jacobian_pool_mm)
 

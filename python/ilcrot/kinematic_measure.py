@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ilcrot.safety import Decision, SafetyEnvelope, row_fit
-from ilcrot.sensors import ScanRejected
+from ilcrot.sensors import ScanRejected, check_tip
 
 __all__ = ["GatedSensor", "RoundResult"]
 
@@ -57,13 +57,12 @@ class GatedSensor:
     def reading(self, q: NDArray[np.float64], where: tuple[int, int, int]) -> NDArray[np.float64] | None:
         """One scan, or None (recorded) if the sensor lost the tool."""
         try:
-            tip = np.asarray(self.sensor.measure(q), dtype=np.float64)
+            # a copy: a sensor that writes into q must not rewrite the joint table
+            answer = self.sensor.measure(np.array(q, dtype=np.float64))
         except _lost_types() as exc:
             self.decisions.append(Decision(where[0], "lost_scan", where[1], where[2], f"scanned again: {exc}"))
             return None
-        if tip.shape != (3,) or not np.isfinite(tip).all():
-            raise ValueError(f"sensor: measure(q) must return 3 finite values (mm), got {tip!r}")
-        return tip
+        return check_tip(answer)
 
     def point(
         self,
