@@ -197,3 +197,16 @@ def test_the_envelope_is_a_scenario_section() -> None:
     sc = scenario_from_dict({"kinematic": {"safety": {"gate_sigma": 5.0}}})
     assert sc.kinematic.safety.gate_sigma == 5.0
     assert "[kinematic.safety]" in scenario_toml() and "gate_sigma" in scenario_toml()
+
+
+def test_the_default_envelope_is_the_iriss_one_for_the_iriss_and_unbounded_for_another_robot() -> None:
+    assert SafetyEnvelope.for_robot(NOMINAL) == SafetyEnvelope()
+    cartesian = ilcrot.Robot.from_dh([{"type": "P", "alpha": -np.pi / 2}, {"type": "P", "theta": -np.pi / 2, "alpha": np.pi / 2},
+                                      {"type": "P", "d": 5.0}, {"type": "R"}])
+    env = SafetyEnvelope.for_robot(cartesian, gate_sigma=5.0)
+    assert env.joint_min == (-np.inf,) * 4 and env.joint_max == (np.inf,) * 4
+    assert env.max_step == (2.0, 2.0, 2.0) and env.gate_sigma == 5.0
+    # so a robot that is not the IRISS runs from its own home without being refused
+    problem = KinematicProblem(cartesian, DirectSensor(cartesian, seed=0), grid=GRID, home=np.array([1.0, 2.0, 3.0, 0.0]))
+    assert KinematicILC(problem).safety == SafetyEnvelope.for_robot(cartesian)
+    KinematicILC(problem).run(1)

@@ -18,6 +18,10 @@ run, or on the Jacobian estimated from the measurements during it) raises a
 :class:`ConvergenceWarning` and sets ``convergence_violated`` in the result (or raises
 :class:`ConvergenceError` with ``on_violation="raise"``); it is never run silently.
 
+Safety (:mod:`ilcrot.safety`): every command stays inside the joint limits and a trust region,
+every scan is gated against its prediction before it is learned from, a growing error halves
+the gain and then stops the run; each decision is in ``KinematicRun.decisions``.
+
 Checkpoints (``--state DIR`` / ``--resume DIR``): ``run(K, state=store)`` saves, as each
 measurement round k completes, that round's joints, tips, errors and statistics, the update
 that led to it, and the sensor's state (``sensor.get_state()``, e.g. its noise generator) in a
@@ -422,7 +426,10 @@ class KinematicRun:
 
 
 class KinematicILC(EnvelopeSteps):
-    """The kinematic ILC of the paper with its extensions (see the module docs).
+    """The kinematic ILC of the paper with its extensions (see the module docs), inside a
+    safety envelope: ``safety`` (default ``SafetyEnvelope.for_robot(problem.robot)``: the IRISS
+    limits for the IRISS, none for another robot) bounds every command and gates every scan
+    (:mod:`ilcrot.safety`).
 
     Examples
     --------
@@ -443,7 +450,7 @@ class KinematicILC(EnvelopeSteps):
         algorithm = KinematicAlgorithm() if algorithm is None else algorithm
         if not isinstance(algorithm, KinematicAlgorithm):
             raise TypeError(f"algorithm: expected a KinematicAlgorithm, got {type(algorithm).__name__}")
-        safety = SafetyEnvelope() if safety is None else safety
+        safety = SafetyEnvelope.for_robot(problem.robot) if safety is None else safety
         if not isinstance(safety, SafetyEnvelope):
             raise TypeError(f"safety: expected an ilcrot.safety.SafetyEnvelope or None, got {type(safety).__name__}")
         self.problem = problem

@@ -122,6 +122,23 @@ class SafetyEnvelope:
         if self.unresponsive_ratio >= 1.0:
             raise ValueError(f"unresponsive_ratio: expected a fraction in (0, 1), got {self.unresponsive_ratio!r}")
 
+    @classmethod
+    def for_robot(cls, robot: Any, **changes: Any) -> SafetyEnvelope:
+        """The default envelope for ``robot`` (what :class:`ilcrot.KinematicILC` uses when given
+        none): for ``Robot.iriss()`` the IRISS servos' limits; for any other robot no joint
+        limits (give your robot's) and a trust region of 5° per revolute and 2 mm per prismatic
+        joint among q1..q3. ``changes`` override fields."""
+        spec = getattr(robot, "_spec", None)
+        if not (isinstance(spec, tuple) and spec and spec[0] == "iriss"):
+            types = tuple(getattr(robot, "joint_types", ("R", "R", "P")))[:3]
+            base: dict[str, Any] = {
+                "joint_min": (-math.inf,) * 4,
+                "joint_max": (math.inf,) * 4,
+                "max_step": tuple(2.0 if t == "P" else math.radians(5.0) for t in types),
+            }
+            return cls(**{**base, **changes})
+        return cls(**changes)
+
     def check_table(self, q: NDArray[np.float64]) -> None:
         """Raise :class:`EnvelopeError` if any joint of the table ``q`` (..., 4) is outside the limits."""
         lo, hi = np.asarray(self.joint_min), np.asarray(self.joint_max)
