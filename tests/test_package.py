@@ -15,3 +15,12 @@ def test_command_line_prints_its_version() -> None:
         [sys.executable, "-m", "ilcrot", "--version"], capture_output=True, text=True, check=True
     )
     assert out.stdout.strip() == f"ilcrot {ilcrot.__version__}"
+
+
+def test_one_convergence_warning_serves_both_loops() -> None:
+    import ilcrot.dynamic
+    import ilcrot.dynamic_certificate
+    import ilcrot.kinematic
+
+    assert ilcrot.ConvergenceWarning is ilcrot.kinematic.ConvergenceWarning is ilcrot.dynamic.ConvergenceWarning
+    assert ilcrot.dynamic_certificate.ConvergenceWarning is ilcrot.ConvergenceWarning

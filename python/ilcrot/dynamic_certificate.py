@@ -10,14 +10,11 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ilcrot import _core
+from ilcrot._warnings import ConvergenceWarning
 
 __all__ = ["Certificate", "ConvergenceWarning", "certify"]
 
 Array = NDArray[np.float64]
-
-
-class ConvergenceWarning(UserWarning):
-    """The certificate found frequencies where ``|Q (1 - gain F G)| > 1``: learning may diverge."""
 
 
 @dataclass(frozen=True)

@@ -17,14 +17,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ilcrot._warnings import ConvergenceWarning
 from ilcrot.kinematic_state import RunHistory
 from ilcrot.safety import Decision, SafetyEnvelope, limit_step
 
 __all__ = ["ConvergenceError", "ConvergenceWarning", "EnvelopeSteps", "SafetyWarning"]
-
-
-class ConvergenceWarning(UserWarning):
-    """The learning gain breaks (or is estimated to break) ‖I − J*·L‖ < 1 somewhere."""
 
 
 class SafetyWarning(UserWarning):
