@@ -71,3 +71,12 @@ def test_bad_api_arguments_name_the_argument() -> None:
         run_campaign(0)
     with pytest.raises(ValueError, match="measure"):
         campaign_run(0, measure="psychic")
+
+
+def test_ilcrot_kinematic_injects_one_fault_and_reports_what_the_envelope_did(tmp_path: Path) -> None:
+    out = tmp_path / "k.json"
+    assert cli.main(["kinematic", "--measure", "direct", "--fault", "outliers", "--fault-seed", "2", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["fault"]["kind"] == "outliers" and d["fault"]["injected"]["outlier"] > 0
+    assert d["safety"]["counts"]["gated"] >= d["fault"]["injected"]["outlier"] * 0.8
+    assert d["rms_um"][-1] < 10.0

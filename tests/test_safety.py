@@ -145,6 +145,11 @@ def test_a_saturated_joint_is_frozen_and_reported() -> None:
     r = run(Saturated({}), k=5)
     assert r.decision_counts()["unresponsive"] > 0 and r.frozen.any()
     assert any("not recovered" in d.detail for d in r.decisions)
+    # anti-windup: a frozen point's last step is undone, so its final yaw command is below the
+    # furthest it was pushed, and it is not pushed again
+    q1 = np.abs(r.q[:, :, 1:, 0])
+    assert (q1[-1][r.frozen] < q1.max(axis=0)[r.frozen]).all()
+    assert (r.q[-1][:, 1:][r.frozen] == r.q[-2][:, 1:][r.frozen]).all()
     safe = SafetyEnvelope()
     assert (r.q >= np.asarray(safe.joint_min)).all() and (r.q <= np.asarray(safe.joint_max)).all()
 

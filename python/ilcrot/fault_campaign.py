@@ -25,13 +25,12 @@ from __future__ import annotations
 import math
 import warnings
 from collections import Counter
-from dataclasses import replace
 from typing import Any, TextIO
 
 import numpy as np
 from numpy.typing import NDArray
 
-from ilcrot.fault_scenarios import SINGULAR_Q2_MIN_RAD, fault_scenario
+from ilcrot.fault_scenarios import fault_envelope, fault_scenario
 from ilcrot.faults import FaultPlan, FaultySensor
 from ilcrot.kinematic import KinematicAlgorithm, KinematicGrid, KinematicILC, KinematicProblem, KinematicRun
 from ilcrot.robot import IRISS_HOME, IrissErrors, Robot
@@ -109,10 +108,7 @@ def campaign_run(index: int, seed: int = 0, *, iterations: int = 4, noise_um: fl
     nominal = Robot.iriss()
     grid = KinematicGrid() if grid is None else grid
     home = np.array(IRISS_HOME, dtype=np.float64) if home_override is None else home_override
-    env = SafetyEnvelope()
-    if kind == "singular":
-        q1_min, _, q3_min, q4_min = env.joint_min
-        env = replace(env, joint_min=(q1_min, SINGULAR_Q2_MIN_RAD, q3_min, q4_min))
+    env = fault_envelope(kind)
     algorithm = KinematicAlgorithm(noise_um=noise_um)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -18,6 +19,7 @@ from numpy.typing import NDArray
 from ilcrot._validate import integer as _int
 from ilcrot.faults import FAULT_STREAM_TAG, FaultPlan
 from ilcrot.robot import IRISS_HOME
+from ilcrot.safety import SafetyEnvelope
 
 __all__ = [
     "DEFAULT_RUN_SCANS",
@@ -25,6 +27,7 @@ __all__ = [
     "SINGULAR_Q2_DEG",
     "SINGULAR_Q2_MIN_RAD",
     "ScenarioFn",
+    "fault_envelope",
     "fault_scenario",
     "fault_scenarios",
 ]
@@ -101,6 +104,19 @@ _SCENARIOS: dict[str, ScenarioFn] = {
     "saturation": _saturated,
     "singular": _singular,
 }
+
+
+def fault_envelope(name: str) -> SafetyEnvelope:
+    """The safety envelope a run of fault kind ``name`` keeps to: the IRISS default, with the
+    pitch limit lowered to :data:`SINGULAR_Q2_MIN_RAD` for ``"singular"`` (its home is below
+    the servos' 15°)."""
+    if name not in _SCENARIOS:
+        raise ValueError(f"name: expected one of {sorted(_SCENARIOS)}, got {name!r}")
+    env = SafetyEnvelope()
+    if name == "singular":
+        q1_min, _, q3_min, q4_min = env.joint_min
+        env = replace(env, joint_min=(q1_min, SINGULAR_Q2_MIN_RAD, q3_min, q4_min))
+    return env
 
 
 def fault_scenarios() -> dict[str, ScenarioFn]:

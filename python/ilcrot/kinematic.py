@@ -541,6 +541,7 @@ class KinematicILC(EnvelopeSteps):
             h.unresponsive = np.zeros(m_corr, dtype=np.int64)
             h.frozen = np.zeros(m_corr, dtype=bool)
             h.cum_pred = np.zeros((m_corr, 3))
+            h.retract = np.zeros(m_corr, dtype=bool)
             h.cum_meas = np.zeros((m_corr, 3))
         violations = h.violations
         noise_mm = a.noise_um * 1e-3

@@ -106,11 +106,12 @@ class EnvelopeSteps:
         h.cum_meas[fine] = 0.0
         for f in np.flatnonzero((h.unresponsive >= 2) & ~h.frozen):
             h.frozen[f] = True
+            h.retract[f] = True
             i, j = self._where(int(f))
             h.decisions.append(Decision(
                 k, "unresponsive", i, j,
                 f"the tip moved {ratio[f]:.2f} of the predicted {size[f] * 1e3:.1f} um twice running (a saturated "
-                "joint or a slipped tool?): frozen at its current joints, not recovered"))
+                "joint or a slipped tool?): frozen, its last step undone (no wind-up); not recovered"))
 
     def _note_unconverged(self, h: RunHistory, k: int, err: NDArray[np.float64], noise_mm: float) -> None:
         """Name the points whose last measured error is beyond the k·σ gate of a converged point
@@ -129,6 +130,12 @@ class EnvelopeSteps:
         env = self.safety
         safe, s, clipped = limit_step(q, q_new, jac, env)
         safe[~ok] = q[~ok]
+        if h.retract.any() and len(h.q) >= 2:
+            # anti-windup: a point just found unresponsive goes back to the joints before its
+            # last step (the reverse of a step already inside the limits and the trust region)
+            before = h.q[-2][:, 1:].reshape(-1, 4)
+            safe[h.retract] = before[h.retract]
+        h.retract = np.zeros_like(h.retract)
         for f in np.flatnonzero(ok & (s < 1.0 - 1e-12)):
             i, j = self._where(int(f))
             h.decisions.append(Decision(k, "trust_region", i, j, f"update scaled by {s[f]:.3f} into the trust region"))

@@ -77,6 +77,7 @@ class RunHistory:
     frozen: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     cum_pred: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
     cum_meas: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    retract: NDArray[np.bool_] = field(default_factory=lambda: np.zeros(0, dtype=bool))
     stop_reason: str | None = None
 
 
@@ -106,6 +107,7 @@ def save_round(store: StateStore, k: int, history: RunHistory, sensor: Any) -> N
         "frozen": history.frozen.tolist(),
         "cum_pred": history.cum_pred.tolist(),
         "cum_meas": history.cum_meas.tolist(),
+        "retract": history.retract.tolist(),
         "stop_reason": history.stop_reason,
     }
     meta["sensor"] = get_state() if callable(get_state) else None
@@ -163,11 +165,12 @@ def load_rounds(store: StateStore, k_max: int, grid_shape: tuple[int, int], sens
         history.frozen = np.asarray(safety["frozen"], dtype=bool)
         history.cum_pred = np.asarray(safety["cum_pred"], dtype=np.float64).reshape(-1, 3)
         history.cum_meas = np.asarray(safety["cum_meas"], dtype=np.float64).reshape(-1, 3)
+        history.retract = np.asarray(safety["retract"], dtype=bool)
         history.stop_reason = None if safety["stop_reason"] is None else str(safety["stop_reason"])
     except (KeyError, TypeError, ValueError) as exc:
         raise StateError(f"{store.directory}: iteration {last}: unreadable safety-envelope record ({exc!r})") from exc
     m = nd * (nr - 1)
-    if history.frozen.shape != (m,) or history.unresponsive.shape != (m,) or history.cum_pred.shape != (m, 3):
+    if history.frozen.shape != (m,) or history.retract.shape != (m,) or history.cum_pred.shape != (m, 3):
         raise StateError(f"{store.directory}: iteration {last}: safety record does not fit a grid of {(nd, nr)}")
     sensor_state = meta.get("sensor")
     if sensor_state is not None:

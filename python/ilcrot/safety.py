@@ -19,7 +19,8 @@ update of :class:`ilcrot.KinematicILC` the envelope enforces:
 * **Divergence**: an RMS error that grows by more than ``divergence_ratio`` above the noise
   halves the learning gain; growing again after ``max_halvings`` halvings stops the run.
 * **Unresponsive points**: a grid point whose measured motion is less than half the predicted
-  one twice running (a joint that saturates, a tool that slipped) is frozen and reported.
+  one twice running (a joint that saturates, a tool that slipped) is frozen, its last step
+  undone so the command does not wind up past the stop, and reported.
 * **Unconverged points**: at the end, every point whose last error is beyond the gate of a
   converged point (``gate_sigma``·σ√2) is named.
 

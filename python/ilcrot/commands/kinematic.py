@@ -39,6 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--depth-step-mm", type=float, default=0.5, help="depth step of the grid (mm, default 0.5)")
     parser.add_argument("--roll-max-deg", type=float, default=200.0, help="largest roll of the grid (deg, default 200)")
     parser.add_argument("--roll-step-deg", type=float, default=10.0, help="roll step of the grid (deg, default 10)")
+    parser.add_argument("--fault", choices=("outliers", "lost", "registration", "burst", "saturation", "singular"), default=None,
+                        help="inject one seeded fault (ilcrot.fault_scenarios) and watch the safety envelope answer it")
+    parser.add_argument("--fault-seed", type=int, default=0, help="seed of the injected fault (default 0)")
     persist = parser.add_mutually_exclusive_group()
     persist.add_argument("--state", metavar="DIR", help="save each iteration here as it completes (a new or empty directory)")
     persist.add_argument("--resume", metavar="DIR", help="continue the run saved in DIR (same options; --iterations may grow) and keep saving there")
@@ -47,7 +50,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 # The options that define a run: stored with --state, compared on --resume (named as on the
 # command line, so a refusal names the option to fix).
 _RUN_OPTIONS = ("seed", "measure", "gain", "jacobian", "learn_jacobian", "averages", "noise_um", "random_robot",
-                "error_scale", "nominal_tip_distance_mm", "depth_max_mm", "depth_step_mm", "roll_max_deg", "roll_step_deg")
+                "error_scale", "nominal_tip_distance_mm", "depth_max_mm", "depth_step_mm", "roll_max_deg", "roll_step_deg",
+                "fault", "fault_seed")
 
 
 def run_config(args: argparse.Namespace) -> dict[str, Any]:
@@ -113,7 +117,20 @@ def run(args: argparse.Namespace) -> int:
     else:
         sensor = DirectSensor(truth, noise_um=args.noise_um, seed=args.seed)
         noise_um = max(args.noise_um, 0.5)
-    problem = KinematicProblem(nominal, sensor, grid=grid, truth=truth)
+    home: Any = None
+    safety: Any = None
+    fault: dict[str, Any] | None = None
+    if args.fault is not None:
+        from ilcrot.fault_scenarios import fault_envelope, fault_scenario
+        from ilcrot.faults import FaultySensor
+
+        if args.fault_seed < 0:
+            raise ValueError(f"--fault-seed: expected an int >= 0, got {args.fault_seed}")
+        plan, home = fault_scenario(args.fault, args.fault_seed)
+        sensor = FaultySensor(sensor, plan)
+        safety = fault_envelope(args.fault)
+        fault = {"kind": args.fault, "plan": plan.as_dict()}
+    problem = KinematicProblem(nominal, sensor, grid=grid, truth=truth, **({} if home is None else {"home": home}))
     algorithm = KinematicAlgorithm(
         learning_gain=args.gain,
         jacobian=args.jacobian,
@@ -127,11 +144,14 @@ def run(args: argparse.Namespace) -> int:
         warnings.simplefilter("always", ConvergenceWarning)
         warnings.simplefilter("always", SafetyWarning)
         warnings.showwarning = lambda msg, cat, *a, **k: print(f"warning: {msg}", file=sys.stderr)
-        result = KinematicILC(problem, algorithm).run(
+        result = KinematicILC(problem, algorithm, safety).run(
             args.iterations, progress=sys.stderr, state=store, resume=args.resume is not None
         )
     out = result.to_json(timing=store is None)
     out.update({"seed": args.seed, "measure": args.measure, "learning_gain": args.gain, "learn_jacobian": args.learn_jacobian})
+    if fault is not None:
+        fault["injected"] = sensor.counts()
+        out["fault"] = fault
     text = json.dumps(out, indent=1)
     if args.json in (None, "-"):
         print(text)
