@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 import ilcrot
 import ilcrot.oct
 from ilcrot.dynamic import DynamicILC, DynamicILCConfig, DynamicProblem
-from ilcrot.servo import JointServo
+from ilcrot.servo import JointServo, iriss_servos
 from ilcrot.trajectory import joint_trajectory
 
 
@@ -106,8 +106,18 @@ def main(sensor: ilcrot.TipSensor, servo: JointServo, nominal: ilcrot.Robot) -> 
     """The paper's two loops on any sensor and servo."""
     # 1. kinematic ILC: hold the tip still over the grid of rolls and depths
     problem = ilcrot.KinematicProblem(nominal, sensor)
-    run = ilcrot.KinematicILC(problem, ilcrot.KinematicAlgorithm(learning_gain=0.8)).run(4, progress=sys.stderr)
+    # LAB: your robot's joint limits (rad, rad, mm, rad) and how far one update may move it; every
+    # command the ILC sends stays inside, and every scan is checked before it is learned from
+    safety = ilcrot.SafetyEnvelope(
+        joint_min=tuple(s.position_min for s in iriss_servos()),
+        joint_max=tuple(s.position_max for s in iriss_servos()),
+        max_tip_step_mm=1.0,
+    )
+    run = ilcrot.KinematicILC(problem, ilcrot.KinematicAlgorithm(learning_gain=0.8), safety).run(4, progress=sys.stderr)
     print("kinematic RMS per iteration (µm):", [round(v, 1) for v in run.rms_um])
+    print("safety decisions:", {k: v for k, v in run.decision_counts().items() if v} or "none", file=sys.stderr)
+    if run.stopped:
+        raise SystemExit(f"the safety envelope stopped the kinematic ILC: {run.stop_reason}")
     # 2. the fast trajectory from the learned table
     q_ref = joint_trajectory(run.table(), duration_s=10.0, roll_frequency_hz=1.0, insertion="min_jerk", fade_s=1.0)
     rest = np.repeat(q_ref[:, :1], 500, axis=1)
