@@ -47,17 +47,9 @@ RECOVERABLE = frozenset({"outliers", "lost", "registration", "burst"})
 RATIO_BOUND = 1.5
 
 
-def _plant_q(q: NDArray[np.float64], plan: FaultPlan) -> NDArray[np.float64]:
-    """Joints the plant reaches for commands ``q`` (..., 4): saturated joints clamped."""
-    out = np.array(q, dtype=np.float64, copy=True)
-    for joint, lo, hi in plan.saturation or ():
-        out[..., joint] = np.clip(out[..., joint], lo, hi)
-    return out
-
-
 def _true_rms_um(truth: Robot, table: NDArray[np.float64], plan: FaultPlan) -> float:
     """RMS over the corrected points of the true tip's distance to the true reference (µm)."""
-    reached = _plant_q(table, plan)
+    reached = plan.reached(table)
     tips = np.asarray(truth.tip(reached.reshape(-1, 4))).reshape(reached.shape[:2] + (3,))
     err = np.linalg.norm(tips[:, 1:] - tips[:, :1], axis=2)
     return float(np.sqrt(np.mean(err**2))) * 1e3
@@ -67,7 +59,7 @@ def _true_step_um(truth: Robot, q: NDArray[np.float64], plan: FaultPlan) -> floa
     """Largest true tip motion between consecutive joint tables (µm), at the joints reached."""
     if len(q) < 2:
         return 0.0
-    tips = np.asarray(truth.tip(_plant_q(q, plan).reshape(-1, 4))).reshape(q.shape[:3] + (3,))
+    tips = np.asarray(truth.tip(plan.reached(q).reshape(-1, 4))).reshape(q.shape[:3] + (3,))
     return float(np.linalg.norm(np.diff(tips, axis=0), axis=-1).max()) * 1e3
 
 

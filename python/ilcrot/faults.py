@@ -139,6 +139,14 @@ class FaultPlan:
         """Whether scan number ``scan`` (0-based) falls in the burst window."""
         return self.burst_start is not None and self.burst_start <= scan < self.burst_start + self.burst_length
 
+    def reached(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The joints the plant reaches for commands ``q`` (..., 4): the saturated joints
+        clamped to their bounds (a new array)."""
+        out = np.array(q, dtype=np.float64, copy=True)
+        for j, lo, hi in self.saturation:
+            out[..., j] = np.clip(out[..., j], lo, hi)
+        return out
+
     def as_dict(self) -> dict[str, Any]:
         """The plan as plain JSON-ready values (``FaultPlan(**plan.as_dict()) == plan``)."""
         d = asdict(self)
@@ -213,9 +221,8 @@ class FaultySensor:
         size = rng.uniform(*p.outlier_mm)
         direction = rng.standard_normal(3)
         burst = rng.standard_normal(3) * (p.burst_noise_um * 1e-3)
-        plant = qq.copy()
-        for j, lo, hi in p.saturation:
-            plant[j] = min(max(plant[j], lo), hi)
+        plant = p.reached(qq)
+        for j, _, _ in p.saturation:
             if plant[j] != qq[j]:
                 self._log(scan, "saturated", abs(qq[j] - plant[j]), joint=j)
         tip = np.asarray(self.inner.measure(plant), dtype=np.float64)

@@ -24,16 +24,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ilcrot.oct import ToolNotFound
 from ilcrot.safety import Decision, SafetyEnvelope, row_fit
 from ilcrot.sensors import ScanRejected, check_tip
 
 __all__ = ["GatedSensor", "RoundResult"]
 
 
-def _lost_types() -> tuple[type[BaseException], ...]:
-    from ilcrot.oct import ToolNotFound
-
-    return (ToolNotFound, ScanRejected)
+#: What a sensor raises for a scan that did not find the tool: retried, never fatal.
+_LOST = (ToolNotFound, ScanRejected)
 
 
 @dataclass
@@ -59,7 +58,7 @@ class GatedSensor:
         try:
             # a copy: a sensor that writes into q must not rewrite the joint table
             answer = self.sensor.measure(np.array(q, dtype=np.float64))
-        except _lost_types() as exc:
+        except _LOST as exc:
             self.decisions.append(Decision(where[0], "lost_scan", where[1], where[2], f"scanned again: {exc}"))
             return None
         return check_tip(answer)

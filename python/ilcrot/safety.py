@@ -231,7 +231,7 @@ def limit_step(
         s2 = np.where(tip2 > envelope.max_tip_step_mm, envelope.max_tip_step_mm / tip2, 1.0)
     out[:, :3] = q[:, :3] + s2[:, None] * dq2
     out[:, 3] = q[:, 3]
-    return out, scale * np.where(s2 < 1.0, s2, 1.0), clipped
+    return out, scale * s2, clipped
 
 
 def row_fit(roll_rad: NDArray[np.float64], tips: NDArray[np.float64], valid: NDArray[np.bool_], noise_mm: float) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:

@@ -5,8 +5,6 @@ three figures."""
 from __future__ import annotations
 
 import argparse
-import csv
-import io
 import json
 import sys
 from pathlib import Path
@@ -27,12 +25,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _csv(rows: list[dict[str, object]]) -> str:
-    flat = [{k: (json.dumps(v) if isinstance(v, list) else v) for k, v in r.items()} for r in rows]
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(flat[0]), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(flat)
-    return buf.getvalue()
+    """The rows through the sweep's CSV writer (exact floats); lists as JSON, None as an empty cell."""
+    from ilcrot.sweep import table_text
+
+    return table_text([{k: (json.dumps(v) if isinstance(v, list) else "" if v is None else v) for k, v in r.items()} for r in rows])
 
 
 def run(args: argparse.Namespace) -> int:
