@@ -19,6 +19,10 @@ pub enum Stream {
     Surface = 2,
     /// Draws per voxel of a needle echo (the coherent sum with tissue and noise).
     Echo = 3,
+    /// Draws per voxel: the complex scatterers of tissue, before the point spread.
+    Scatter = 4,
+    /// One draw per B-scan: its axial motion.
+    Jitter = 5,
 }
 
 /// A fast generator (wyrand) for the voxels of one A-scan, seeded by [`mix`] of the A-scan's
@@ -31,6 +35,12 @@ impl AscanRng {
     #[inline]
     pub fn new(seed: u64, index: u64) -> Self {
         Self(mix(seed, Stream::Voxel, index))
+    }
+
+    /// The generator of A-scan `index` on another `stream` (independent of [`AscanRng::new`]).
+    #[inline]
+    pub fn on(seed: u64, stream: Stream, index: u64) -> Self {
+        Self(mix(seed, stream, index))
     }
 
     /// The next 64 random bits.
@@ -115,25 +125,83 @@ pub fn normal_pair(bits: u64) -> (f64, f64) {
     (r * c, r * s)
 }
 
-/// `10 log10(x)` for positive finite `x` in f32, accurate to about 1e-4 dB: a fast logarithm
-/// (exponent from the bits, mantissa by a minimax polynomial on [sqrt(1/2), sqrt(2))). The
-/// forward model calls it twice per voxel, where `f32::log10` would dominate the cost.
+/// `10 log10(x)` for positive normal `x` in f32, accurate to about 1e-6 dB: the exponent from
+/// the bits, the mantissa's logarithm from a 1024-cell table interpolated linearly (no division,
+/// which a rational approximation would need). The forward model calls it for every voxel that
+/// carries signal, where `f32::log10` would dominate the cost.
 #[inline]
 pub fn fast_db(x: f32) -> f32 {
-    let bits = x.to_bits();
-    let mut e = ((bits >> 23) & 0xFF) as i32 - 127;
-    let mut m = f32::from_bits((bits & 0x007F_FFFF) | 0x3F80_0000); // in [1, 2)
-    if m > std::f32::consts::SQRT_2 {
-        m *= 0.5;
-        e += 1;
-    }
-    // ln(m) = 2 atanh(t), t = (m - 1) / (m + 1), |t| < 0.172
-    let t = (m - 1.0) / (m + 1.0);
-    let t2 = t * t;
-    let ln_m = 2.0 * t * (1.0 + t2 * (1.0 / 3.0 + t2 * (1.0 / 5.0 + t2 * (1.0 / 7.0))));
-    const DB_PER_LN: f32 = 4.342_944_8; // 10 / ln 10
     const DB_PER_OCTAVE: f32 = 3.010_3; // 10 log10 2
-    DB_PER_LN * ln_m + DB_PER_OCTAVE * e as f32
+    let bits = x.to_bits();
+    let e = ((bits >> 23) & 0xFF) as i32 - 127;
+    let idx = ((bits >> 13) & 0x3FF) as usize;
+    let frac = (bits & 0x1FFF) as f32 * (1.0 / 8192.0);
+    let t = log_table();
+    let (a, b) = (t[idx], t[idx + 1]);
+    a + frac * (b - a) + DB_PER_OCTAVE * e as f32
+}
+
+/// `10 log10(1 + i / 1024)`, i = 0..=1024.
+fn log_table() -> &'static [f32; 1025] {
+    static TABLE: std::sync::OnceLock<[f32; 1025]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [0f32; 1025];
+        for (i, v) in t.iter_mut().enumerate() {
+            *v = (10.0 * (1.0 + i as f64 / 1024.0).log10()) as f32;
+        }
+        t
+    })
+}
+
+/// A circular complex Gaussian draw of unit mean intensity, `E[|z|^2] = 1`: the amplitude
+/// `sqrt(-ln u)` (u from 32 bits, through [`fast_db`]) and a phase from a 1024-entry table,
+/// so the intensity `|z|^2` is exactly the exponential law of fully developed speckle.
+#[inline]
+pub fn complex_normal(bits: u64) -> (f32, f32) {
+    let r = rayleigh(bits);
+    let (c, s) = phase_table()[(bits & 1023) as usize];
+    (r * c, r * s)
+}
+
+/// `sqrt(-ln u)` for the top bits of `bits`: a table of 4096 cells interpolated linearly, the
+/// two end cells (where the law has its singularities) computed exactly.
+#[inline]
+fn rayleigh(bits: u64) -> f32 {
+    let idx = (bits >> (64 - TABLE_BITS)) as usize;
+    if idx == 0 || idx == TABLE_LEN - 1 {
+        let u = ((bits >> 32) as f32 + 0.5) * (1.0 / 4_294_967_296.0);
+        return (-fast_db(u) * (1.0 / 4.342_944_8)).max(0.0).sqrt();
+    }
+    let t = amplitude_table();
+    let frac = ((bits >> (64 - TABLE_BITS - 20)) & 0xF_FFFF) as f32 * (1.0 / 1_048_576.0);
+    match (t.get(idx), t.get(idx + 1)) {
+        (Some(&a), Some(&b)) => a + frac * (b - a),
+        _ => 0.0,
+    }
+}
+
+fn amplitude_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        (0..=TABLE_LEN)
+            .map(|i| {
+                let u = (i as f64 / TABLE_LEN as f64).clamp(1e-300, 1.0);
+                ((-u.ln()).max(0.0).sqrt()) as f32
+            })
+            .collect()
+    })
+}
+
+fn phase_table() -> &'static [(f32, f32); 1024] {
+    static TABLE: std::sync::OnceLock<[(f32, f32); 1024]> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut t = [(0f32, 0f32); 1024];
+        for (k, v) in t.iter_mut().enumerate() {
+            let phi = std::f64::consts::TAU * (k as f64 + 0.5) / 1024.0;
+            *v = (phi.cos() as f32, phi.sin() as f32);
+        }
+        t
+    })
 }
 
 /// A draw of `10 log10(E)`, `E ~ Exp(1)`: fully developed speckle in dB, relative to the mean
@@ -152,7 +220,9 @@ mod tests {
 
     #[test]
     fn fast_db_matches_log10() {
-        for &x in &[1e-12f32, 1e-3, 0.3, 1.0, 1.5, 2.0, 7.7, 1e5, 3e30] {
+        for &x in &[
+            1e-30f32, 1e-12, 1e-3, 0.3, 1.0, 1.5, 1.999_99, 2.0, 7.7, 1e5, 3e30,
+        ] {
             assert!((fast_db(x) - 10.0 * x.log10()).abs() < 2e-4, "{x}");
         }
     }
@@ -188,6 +258,24 @@ mod tests {
                 b[k]
             );
         }
+    }
+
+    #[test]
+    fn complex_normal_has_exponential_intensity_and_uniform_phase() {
+        let n = 200_000u64;
+        let (mut sum, mut sum2, mut re_mean) = (0.0, 0.0, 0.0);
+        for i in 0..n {
+            let (re, im) = complex_normal(mix(11, Stream::Scatter, i));
+            let e = f64::from(re * re + im * im);
+            sum += e;
+            sum2 += e * e;
+            re_mean += f64::from(re);
+        }
+        let mean = sum / n as f64;
+        // Exp(1): mean 1, second moment 2.
+        assert!((mean - 1.0).abs() < 0.01, "mean {mean}");
+        assert!((sum2 / n as f64 - 2.0).abs() < 0.05, "second moment");
+        assert!((re_mean / n as f64).abs() < 0.01);
     }
 
     #[test]

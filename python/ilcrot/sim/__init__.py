@@ -16,12 +16,14 @@ from __future__ import annotations
 
 from ilcrot.sim.drift import OctDrift, RigTiming, SimClock
 from ilcrot.sim.faults import FaultPlan, FaultySensor
-from ilcrot.sim.scanner import OctScanner
+from ilcrot.sim.scanner import ArtefactParams, BeamParams, OctScanner, ToolParams
 from ilcrot.sim.sensors import DirectSensor, ScanStats, SimulatedOct, default_oct_from_robot
 from ilcrot.sim.servo import ServoParams, SimulatedServo, ideal_servos, iriss_servos
 from ilcrot.sim.transmission import Transmission
 
 __all__ = [
+    "ArtefactParams",
+    "BeamParams",
     "DirectSensor",
     "FaultPlan",
     "FaultySensor",
@@ -33,6 +35,7 @@ __all__ = [
     "SimulatedOct",
     "SimClock",
     "SimulatedServo",
+    "ToolParams",
     "Transmission",
     "default_oct_from_robot",
     "ideal_servos",

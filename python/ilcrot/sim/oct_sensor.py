@@ -69,13 +69,13 @@ class SimulatedOct(RigSensor):
         the drift (each its own stream).
     shape : (int, int, int), default (96, 96, 160)
         Voxels per scan (x, y, z).
-    voxel_um : (float, float, float), default (10, 10, 5)
-        Voxel size (µm); with the default shape a 0.95 × 0.95 × 0.80 mm field around the
-        predicted tip: 1.5 M voxels, ~25 ms per scan and extraction on 2 cores, so the whole
-        default run (≈ 510 scans) stays well inside a minute, while the tip error stays below
-        1 µm on the forward model (the field only needs to hold the prediction's error, ≤ 0.2 mm).
-    radius_um : float, default 100
-        Needle radius (µm) of the simulated tool (a 33 G cannula is ~105 µm).
+    voxel_um : (float, float, float), default (10, 10, 9.2)
+        Voxel size (µm) as the scanner states it (depth optical: the Telesto II 1060LR samples
+        9.2 µm in air); with the default shape a 0.95 × 0.95 × 1.10 mm field (geometric, in
+        BSS) around the predicted tip: 1.5 M voxels per scan and extraction.
+    radius_um : float, optional
+        Radius (µm) of the simulated tool's tip; default the scanner's tool (the paper's
+        polyimide cannula, ~50 µm).
     expected_radius_um : float, optional
         The radius the quality gate expects (default ``radius_um``): a lab's tool catalogue.
     oct_from_robot : (4, 4) array, optional
@@ -116,8 +116,8 @@ class SimulatedOct(RigSensor):
         seed: int = 0,
         *,
         shape: tuple[int, int, int] = (96, 96, 160),
-        voxel_um: tuple[float, float, float] = (10.0, 10.0, 5.0),
-        radius_um: float = 100.0,
+        voxel_um: tuple[float, float, float] = (10.0, 10.0, 9.2),
+        radius_um: float | None = None,
         expected_radius_um: float | None = None,
         oct_from_robot: ArrayLike | None = None,
         registration_error_deg: float = 0.05,
@@ -140,7 +140,8 @@ class SimulatedOct(RigSensor):
         self.nominal = check_robot("nominal", nominal)
         if scanner is not None and not isinstance(scanner, OctScanner):
             raise TypeError(f"scanner: expected an ilcrot.sim.OctScanner or None, got {type(scanner).__name__}")
-        self.scanner = scanner or OctScanner(shape=shape, voxel_um=voxel_um, radius_um=nonneg("radius_um", radius_um))
+        radius = None if radius_um is None else nonneg("radius_um", radius_um)
+        self.scanner = scanner or OctScanner(shape=shape, voxel_um=voxel_um, radius_um=radius)
         self.shape = self.scanner.shape
         self.voxel_um = self.scanner.voxel_um
         self.radius_um = self.scanner.radius_um
