@@ -57,6 +57,12 @@ class LabOctSensor:
         raise NotImplementedError("LAB: report where the scan field was placed")
 
     # ilcrot does the rest ------------------------------------------------------------------
+    def move(self, q: ArrayLike) -> None:
+        """A motion without a scan: the loop approaches every grid point from one side this
+        way, so backlash lands the joints the same way each time (``TipSensor``'s optional
+        ``move``; without it the approach is skipped)."""
+        self.move_and_settle(np.asarray(q, dtype=float))
+
     def measure_oct_um(self, q: ArrayLike) -> NDArray[np.float64]:
         """The tip in scanner coordinates (µm), for the registration."""
         self.move_and_settle(np.asarray(q, dtype=float))

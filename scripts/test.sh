@@ -35,6 +35,9 @@ cargo clippy --workspace --all-targets --quiet -- -D warnings
 step "cargo test (pure cores)"
 cargo test --quiet
 
+step "cargo mutants --in-diff (the change's mutants in the cores; skipped when no core changed)"
+bash scripts/mutants.sh diff
+
 step "mypy.stubtest ilcrot._core"
 python3 -m mypy.stubtest ilcrot._core
 

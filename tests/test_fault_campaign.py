@@ -10,6 +10,7 @@ import pytest
 
 from ilcrot import cli
 from ilcrot.experiments.fault_campaign import KINDS, RECOVERABLE, campaign_run, run_campaign, summarise
+from ilcrot.experiments.fault_scenarios import FAR_HOME_OFFSET, LONG_BURST_SCANS, ROW_SCANS, fault_drift, fault_scenario
 
 
 @pytest.fixture(scope="module")
@@ -39,14 +40,19 @@ def test_recoverable_faults_recover_within_1_5x_and_the_others_report(rows: list
 
 
 def test_the_same_seed_gives_the_same_run_and_another_seed_another() -> None:
-    assert campaign_run(3, seed=5) == campaign_run(3, seed=5)
-    assert campaign_run(3, seed=5)["seed"] != campaign_run(3, seed=6)["seed"]
+    a, b, c = campaign_run(3, seed=5), campaign_run(3, seed=5), campaign_run(3, seed=6)
+    assert a == b
+    # the runs differ, not only the seed derived for them: another robot, other noise, another burst
+    assert a["start_true_rms_um"] != c["start_true_rms_um"]
+    assert a["faulty_rms_um"] != c["faulty_rms_um"] and a["clean_rms_um"] != c["clean_rms_um"]
 
 
 def test_the_summary_counts_by_kind(rows: list[dict[str, object]]) -> None:
     s = summarise(rows)  # type: ignore[arg-type]
     assert s["all"]["runs"] == 24 and s["all"]["passed"] == 24 and s["failed"] == []
     assert sum(b["runs"] for b in s["by_kind"].values()) == 24
+    assert {k: b["runs"] for k, b in s["by_kind"].items()} == {k: 3 if i < 4 else 2 for i, k in enumerate(KINDS)}
+    assert s["all"]["commands"] == sum(r["commands"] for r in rows)
     json.dumps(s)
 
 
@@ -80,3 +86,59 @@ def test_ilcrot_kinematic_injects_one_fault_and_reports_what_the_envelope_did(tm
     assert d["fault"]["kind"] == "outliers" and d["fault"]["injected"]["outlier"] > 0
     assert d["safety"]["counts"]["gated"] >= d["fault"]["injected"]["outlier"] * 0.8
     assert d["rms_um"][-1] < 10.0
+
+
+# --- faults in combination -------------------------------------------------------------------
+
+
+def test_the_campaign_brings_faults_together(rows: list[dict[str, object]]) -> None:
+    by = {k: [r for r in rows if r["kind"] == k] for k in KINDS}
+    # outliers while the frame drifts: the outliers are injected and gated like the single kind
+    assert all(r["injected_outlier"] > 0 and r["decision_gated"] > 0 for r in by["outliers_drift"])
+    # lost scans inside a noise burst, and the loop retried every lost scan
+    for r in by["lost_burst"]:
+        assert r["injected_burst"] == ROW_SCANS and r["injected_lost"] == r["decision_lost_scan"] > 0, r
+    # a burst longer than a third of a row is flagged by the burst guard
+    assert all(r["injected_burst"] == LONG_BURST_SCANS > ROW_SCANS // 3 for r in by["long_burst"])
+    assert all(r["decision_gated"] > 0 for r in by["long_burst"])
+
+
+def test_lost_scans_fall_inside_the_burst() -> None:
+    from ilcrot.sim.faults import FaultySensor
+    from ilcrot.sim.sensors import DirectSensor
+    from ilcrot.robot import IRISS_HOME, Robot
+
+    plan, _ = fault_scenario("lost_burst", 3)
+    sensor = FaultySensor(DirectSensor(Robot.iriss(), seed=1), plan)
+    lost = []
+    for _ in range(510):
+        try:
+            sensor.measure(IRISS_HOME)
+        except Exception:  # noqa: BLE001 - ToolNotFound, the injected loss
+            lost.append(sensor.scans - 1)
+    inside = [k for k in lost if plan.in_burst(k)]
+    # 25 % of the 21 burst scans against 5 % elsewhere: seed 3 loses 6 of 21 inside (achieved),
+    # 28 of the 489 outside
+    assert len(inside) >= 3 and len(inside) / ROW_SCANS > 2 * (len(lost) - len(inside)) / (510 - ROW_SCANS)
+
+
+def test_the_drift_is_the_faulty_sensors_only() -> None:
+    d = fault_drift("outliers_drift")
+    assert d is not None and d.random_walk_um_per_sqrt_min == pytest.approx(2.0)
+    assert all(fault_drift(k) is None for k in KINDS if k != "outliers_drift")
+    with pytest.raises(ValueError, match="name"):
+        fault_drift("earthquake")
+
+
+def test_the_far_home_is_far_and_inside_the_servo_limits() -> None:
+    import numpy as np
+
+    from ilcrot.robot import IRISS_HOME
+    from ilcrot.sim.servo import iriss_servos
+
+    homes = np.array([fault_scenario("far_home", s)[1] for s in range(8)])
+    assert np.allclose(np.abs(homes - IRISS_HOME), FAR_HOME_OFFSET)
+    assert len({tuple(np.sign(h - IRISS_HOME)[[0, 2]]) for h in homes}) > 1  # the signs follow the seed
+    lo = np.array([s.position_min for s in iriss_servos()])
+    hi = np.array([s.position_max for s in iriss_servos()])
+    assert ((homes >= lo) & (homes <= hi)).all()

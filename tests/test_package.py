@@ -2,12 +2,17 @@
 
 import subprocess
 import sys
+import tomllib
+from pathlib import Path
 
 import ilcrot
 
+ROOT = Path(__file__).resolve().parents[1]
+
 
 def test_version_is_the_crate_version() -> None:
-    assert ilcrot.__version__.count(".") == 2
+    cargo = tomllib.loads((ROOT / "Cargo.toml").read_text(encoding="utf-8"))
+    assert ilcrot.__version__ == cargo["workspace"]["package"]["version"]
 
 
 def test_command_line_prints_its_version() -> None:

@@ -117,6 +117,59 @@ mod tests {
         assert!(h.windows(2).skip(1).all(|p| p[1] <= p[0]));
     }
 
+    /// scipy.signal.windows.blackmanharris(8, sym=True), printed by scipy 1.x: every
+    /// coefficient and its sign shows in the values (achieved: agreement to ~1e-16).
+    #[test]
+    fn window_matches_scipy_blackmanharris() {
+        let want = [
+            6.0000000000001025e-05,
+            0.0333917234781512,
+            0.33283350429856506,
+            0.8893697722232838,
+            0.8893697722232838,
+            0.33283350429856506,
+            0.0333917234781512,
+            6.0000000000001025e-05,
+        ];
+        let w = blackman_harris(8);
+        assert_eq!(w.len(), 8);
+        for (a, b) in w.iter().zip(want) {
+            assert!((a - b).abs() < 1e-14, "{w:?}");
+        }
+        assert_eq!(blackman_harris(0), Vec::<f64>::new());
+        assert_eq!(blackman_harris(1), vec![1.0]);
+        let two = blackman_harris(2);
+        assert_eq!(two.len(), 2);
+        assert!((two[0] - 6e-5).abs() < 1e-14 && (two[1] - 6e-5).abs() < 1e-14, "{two:?}");
+    }
+
+    /// The tail scaling h[k] *= w[taps + k] / w[taps] against numpy/scipy on a step response:
+    /// h = diff(g[:5]) * blackmanharris(10)[5:] / blackmanharris(10)[5] (agreement ~1e-16).
+    #[test]
+    fn windowed_taps_match_the_scipy_recipe() {
+        let g = [0.0, 0.2, 0.6, 0.9, 1.0, 1.0, 1.0];
+        let want = [
+            0.0,
+            0.111752229054959,
+            0.06313018623782068,
+            0.004853010295535821,
+            6.440122694422176e-06,
+        ];
+        let h = fir_from_step(&g, 5, Window::BlackmanHarris).unwrap();
+        assert_eq!(h.len(), 5);
+        for (a, b) in h.iter().zip(want) {
+            assert!((a - b).abs() < 1e-14, "{h:?}");
+        }
+        let plain = fir_from_step(&g, 5, Window::None).unwrap();
+        let d = [0.0, 0.2, 0.4, 0.30000000000000004, 0.09999999999999998];
+        for (a, b) in plain.iter().zip(d) {
+            assert!((a - b).abs() < 1e-15, "{plain:?}");
+        }
+        assert!(fir_from_step(&g, 0, Window::None).is_err());
+        assert!(fir_from_step(&g, 7, Window::None).is_ok());
+        assert!(fir_from_step(&[0.0, f64::NAN], 1, Window::None).is_err());
+    }
+
     #[test]
     fn too_many_taps_names_the_argument() {
         let err = fir_from_step(&[1.0], 2, Window::None).unwrap_err();

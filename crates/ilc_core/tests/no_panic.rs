@@ -3,7 +3,7 @@
 //! Every call below runs inside `std::panic::catch_unwind`: an `Ok` or an `Err` is fine, a
 //! panic fails the test. Inputs are arbitrary `f64` (NaN, ±inf, ±1e308, subnormals, signed
 //! zeros, ordinary values) in arbitrary lengths, including empty and mismatched ones. Each test
-//! runs [`CASES`] proptest cases from a fixed seed (same inputs on every run) and prints how
+//! runs [`cases()`] proptest cases from a fixed seed (same inputs on every run) and prints how
 //! many calls it made, so RELIABILITY.md can quote the counts:
 //! `cargo test -p ilc_core --test no_panic -- --nocapture`.
 
@@ -32,8 +32,16 @@ use ilc_core::{
 use nalgebra::{IsometryMatrix3, Matrix3, Vector3, Vector4};
 use proptest::prelude::*;
 
-/// Proptest cases per test; each case makes several calls (counted in [`CALLS`]).
-const CASES: u32 = 4096;
+/// Proptest cases per test (4096; each case makes several calls, counted in `COUNTS`).
+/// `NO_PANIC_CASES` lowers it where the suite runs many times over, as under mutation testing
+/// (scripts/mutants.sh), where this fuzz would otherwise take most of each mutant's time.
+fn cases() -> u32 {
+    std::env::var("NO_PANIC_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .filter(|&n: &u32| n > 0)
+        .unwrap_or(4096)
+}
 
 thread_local! {
     /// Calls and finished cases of the test running on this thread (each test has its own).
@@ -56,7 +64,7 @@ fn case_done(test: &str) {
         c.set((calls, cases + 1));
         (calls, cases + 1)
     });
-    if cases == CASES {
+    if cases == self::cases() {
         eprintln!("no_panic::{test}: {cases} cases, {calls} calls, 0 panics");
     }
 }
@@ -64,7 +72,7 @@ fn case_done(test: &str) {
 /// Fixed seed: the same inputs on every run and machine.
 fn config() -> ProptestConfig {
     ProptestConfig {
-        cases: CASES,
+        cases: cases(),
         failure_persistence: None,
         rng_seed: proptest::test_runner::RngSeed::Fixed(0x11c_7e57),
         ..ProptestConfig::default()

@@ -87,3 +87,61 @@ pub fn fix_sign(v: Vector3<f64>) -> Vector3<f64> {
         v
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fix_sign_makes_the_largest_component_positive() {
+        let v = fix_sign(Vector3::new(0.2, -0.9, 0.3));
+        assert_eq!(v, Vector3::new(-0.2, 0.9, -0.3));
+        let u = Vector3::new(-0.2, 0.9, -0.3);
+        assert_eq!(fix_sign(u), u);
+        // a tie goes to the first largest component (nalgebra's iamax)
+        assert_eq!(fix_sign(Vector3::new(-1.0, 1.0, 0.0)), Vector3::new(1.0, -1.0, 0.0));
+    }
+
+    #[test]
+    fn check_points_wants_at_least_min_finite_points() {
+        let pts = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
+        assert!(check_points(&pts, "p", 3).is_ok());
+        assert!(check_points(&pts[..2], "p", 3).is_err());
+        assert!(check_points(&pts[..1], "p", 1).is_ok());
+        assert!(check_points(&[], "p", 0).is_ok());
+        let bad = [[0.0, 0.0, 0.0], [1.0, f64::NAN, 0.0]];
+        let err = check_points(&bad, "p", 2).unwrap_err().to_string();
+        assert!(err.contains("point 1"), "{err}");
+        assert!(pca(&pts[..1]).is_err());
+        assert!(pca(&pts[..2]).is_ok());
+    }
+
+    /// Points along x, spread twice as wide along -y as along z: the axes by falling variance,
+    /// signs fixed, right-handed; variances as numpy.cov gives them (ddof = 1).
+    #[test]
+    fn pca_orders_axes_and_fixes_their_signs() {
+        let mut pts = Vec::new();
+        for i in 0..5 {
+            let t = i as f64 - 2.0;
+            pts.push([10.0 * t + 1.0, 0.0, 0.0]);
+            pts.push([1.0, -2.0 * t, 0.0]);
+            pts.push([1.0, 0.0, 0.5 * t]);
+        }
+        let r = pca(&pts).unwrap();
+        assert!((r.mean - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12, "{:?}", r.mean);
+        // sum of squares / (N - 1): 1000/14, 40/14, 2.5/14
+        let want = Vector3::new(1000.0 / 14.0, 40.0 / 14.0, 2.5 / 14.0);
+        assert!((r.variances - want).norm() < 1e-9, "{:?}", r.variances);
+        let x = r.axes.row(0).transpose();
+        let y = r.axes.row(1).transpose();
+        let z = r.axes.row(2).transpose();
+        assert!((x - Vector3::x()).norm() < 1e-9, "{x:?}");
+        assert!((y - Vector3::y()).norm() < 1e-9, "{y:?}");
+        assert!((z - Vector3::z()).norm() < 1e-9, "{z:?}");
+        // the same cloud mirrored: the same axes (the signs do not follow the data)
+        let mirrored: Vec<[f64; 3]> = pts.iter().map(|p| [-p[0], -p[1], -p[2]]).collect();
+        let m = pca(&mirrored).unwrap();
+        assert!((m.axes - r.axes).norm() < 1e-9);
+        assert!((m.mean + r.mean).norm() < 1e-12);
+    }
+}

@@ -1,7 +1,9 @@
 """Fault-injection campaign: many seeded kinematic-ILC runs with faults, each beside its
-fault-free twin, checked for safety and recovery (issue 7; ``ilcrot faults``).
+fault-free twin, checked for safety and recovery (``ilcrot faults``).
 
-Run ``n`` takes fault kind ``KINDS[n % 6]`` (:mod:`ilcrot.experiments.fault_scenarios`), a true robot
+Run ``n`` takes fault kind ``KINDS[n % len(KINDS)]`` (six single faults, then four that come
+together: outliers during a drift, lost scans in a noise burst, a burst longer than a row, a
+far home)  (:mod:`ilcrot.experiments.fault_scenarios`), a true robot
 ``IrissErrors.random(seed)`` (peaks 0.2-1 mm) and a measurement-noise seed, and runs the
 kinematic ILC twice with the same robot and noise: once clean, once through a
 :class:`~ilcrot.sim.faults.FaultySensor`. Each faulty run is judged by what the robot was asked to
@@ -30,19 +32,21 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from ilcrot.experiments.fault_scenarios import fault_envelope, fault_scenario
+from ilcrot.experiments.fault_scenarios import fault_drift, fault_envelope, fault_scenario
 from ilcrot.sim.faults import FaultPlan, FaultySensor
 from ilcrot.kinematic.loop import KinematicAlgorithm, KinematicGrid, KinematicILC, KinematicProblem, KinematicRun
 from ilcrot.robot import IRISS_HOME, IrissErrors, Robot
 from ilcrot.kinematic.safety import ACTIONS, SafetyEnvelope
+from ilcrot.sim.drift import OctDrift
 from ilcrot.sim.sensors import DirectSensor, SimulatedOct
 
 __all__ = ["KINDS", "RECOVERABLE", "RATIO_BOUND", "campaign_run", "run_campaign", "summarise"]
 
 #: Fault kinds, in the order runs cycle through them.
-KINDS = ("outliers", "lost", "registration", "burst", "saturation", "singular")
+KINDS = ("outliers", "lost", "registration", "burst", "saturation", "singular",
+         "outliers_drift", "lost_burst", "long_burst", "far_home")
 #: Kinds whose final error must come within RATIO_BOUND of the clean twin's.
-RECOVERABLE = frozenset({"outliers", "lost", "registration", "burst"})
+RECOVERABLE = frozenset({"outliers", "lost", "registration", "burst", "outliers_drift", "lost_burst", "long_burst", "far_home"})
 #: Recovery bound: faulty final true RMS / clean final true RMS.
 RATIO_BOUND = 1.5
 
@@ -76,10 +80,10 @@ def _safety_check(run: KinematicRun, commands: list[NDArray[np.float64]], env: S
     return {"commands": len(cmd), "outside_limits": outside, "foreign_commands": foreign, "beyond_trust_region": beyond}
 
 
-def _sensor(measure: str, truth: Robot, nominal: Robot, noise_um: float, seed: int) -> Any:
+def _sensor(measure: str, truth: Robot, nominal: Robot, noise_um: float, seed: int, drift: OctDrift | None = None) -> Any:
     if measure == "oct":
-        return SimulatedOct(truth, nominal, seed=seed)
-    return DirectSensor(truth, noise_um=noise_um, seed=seed)
+        return SimulatedOct(truth, nominal, seed=seed, drift=drift)
+    return DirectSensor(truth, noise_um=noise_um, seed=seed, drift=drift)
 
 
 def campaign_run(index: int, seed: int = 0, *, iterations: int = 4, noise_um: float = 3.0,
@@ -106,7 +110,7 @@ def campaign_run(index: int, seed: int = 0, *, iterations: int = 4, noise_um: fl
         warnings.simplefilter("always")
         clean_sensor = _sensor(measure, truth, nominal, noise_um, draw)
         clean = KinematicILC(KinematicProblem(nominal, clean_sensor, grid=grid, truth=truth), algorithm).run(iterations)
-        sensor = FaultySensor(_sensor(measure, truth, nominal, noise_um, draw), plan)
+        sensor = FaultySensor(_sensor(measure, truth, nominal, noise_um, draw, fault_drift(kind)), plan)
         faulty = KinematicILC(KinematicProblem(nominal, sensor, grid=grid, home=home, truth=truth), algorithm, env).run(iterations)
     clean_um = _true_rms_um(truth, clean.q[-1], FaultPlan())
     faulty_um = _true_rms_um(truth, faulty.q[-1], plan)

@@ -1,10 +1,16 @@
-"""The named fault kinds a fault-injection campaign draws from (issue 7, item 3).
+"""The named fault kinds a fault-injection campaign draws from.
 
 Each kind is a function ``seed -> (FaultPlan, home override or None)``: the plan for an
 :class:`ilcrot.sim.faults.FaultySensor` (its random parameters drawn from the seed) and, for the
 faults that are not the sensor's, the home pose to run the kinematic ILC from instead of
 ``IRISS_HOME``. The bounds are chosen against the default true robot (``IrissErrors.default()``)
 on the default grid (5 depths x 21 rolls) and the servo limits of ``iriss_servos()``.
+
+Besides the six single faults, four kinds bring faults together as a session does: outliers
+while the OCT frame drifts against the robot (``"outliers_drift"``; the drift is the sensor's,
+see :func:`fault_drift`), lost scans inside a noise burst (``"lost_burst"``), a burst longer
+than a whole row of the grid (``"long_burst"``) and a run from a home far from the default,
+where the scan field has to follow the tool (``"far_home"``).
 """
 
 from __future__ import annotations
@@ -17,16 +23,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ilcrot._internal.validate import integer as _int
+from ilcrot.sim.drift import OctDrift
 from ilcrot.sim.faults import FAULT_STREAM_TAG, FaultPlan
 from ilcrot.robot import IRISS_HOME
 from ilcrot.kinematic.safety import SafetyEnvelope
 
 __all__ = [
     "DEFAULT_RUN_SCANS",
+    "DRIFT_SCALE",
+    "FAR_HOME_OFFSET",
+    "LONG_BURST_SCANS",
+    "ROW_SCANS",
     "SATURATION_Q1_RAD",
     "SINGULAR_Q2_DEG",
     "SINGULAR_Q2_MIN_RAD",
     "ScenarioFn",
+    "fault_drift",
     "fault_envelope",
     "fault_scenario",
     "fault_scenarios",
@@ -35,6 +47,22 @@ __all__ = [
 #: Scans of the default kinematic run (5 x 21 grid, 4 updates): 10 reference scans, then
 #: 5 rounds of 100 corrected points. The burst scenario places its window inside it.
 DEFAULT_RUN_SCANS = 510
+
+#: Scans of one row of the default grid (21 rolls at one depth).
+ROW_SCANS = 21
+
+#: Length (scans) of the long burst: a whole row and a half, far beyond a third of a row.
+LONG_BURST_SCANS = 32
+
+#: How many times the paper rig's OCT-robot drift (``OctDrift()``: 0.15-0.25 µm/min linear,
+#: 0.4 µm/sqrt(min) random walk) the drift of ``"outliers_drift"`` runs at: a rig warming up
+#: (~1 µm/min), ~25 µm over the ~25 min of a default run's 510 scans.
+DRIFT_SCALE = 5.0
+
+#: Offset (rad, rad, mm, rad) of the far home from ``IRISS_HOME``, each component's sign drawn
+#: from the seed: 0.35 rad (20°) of yaw, 0.3 rad (17°) of pitch away from the servo's 15° stop
+#: side, 1.5 mm deeper; all within the IRISS servo limits.
+FAR_HOME_OFFSET = (0.35, 0.3, 1.5, 0.0)
 
 ScenarioFn = Callable[[int], tuple[FaultPlan, NDArray[np.float64] | None]]
 
@@ -96,6 +124,39 @@ def _singular(seed: int) -> tuple[FaultPlan, NDArray[np.float64]]:
     return FaultPlan(seed=seed), home
 
 
+def _outliers_drift(seed: int) -> tuple[FaultPlan, None]:
+    """The outliers of ``"outliers"`` while the OCT frame drifts (:func:`fault_drift`)."""
+    return _outliers(seed)
+
+
+def _lost_burst(seed: int, *, n_scans: int = DEFAULT_RUN_SCANS) -> tuple[FaultPlan, None]:
+    """A row-long burst of 50 µm noise in which a quarter of the scans are lost, on top of the
+    5 % lost anywhere in the run (5 % alone misses a 21-scan burst one time in three)."""
+    length = ROW_SCANS
+    start = int(np.random.default_rng([seed, FAULT_STREAM_TAG, 4]).integers(0, _int("n_scans", n_scans, length) - length + 1))
+    return FaultPlan(lost_fraction=0.05, burst_start=start, burst_length=length, burst_noise_um=50.0,
+                     burst_lost_fraction=0.25, seed=seed), None
+
+
+def _long_burst(seed: int, *, n_scans: int = DEFAULT_RUN_SCANS) -> tuple[FaultPlan, None]:
+    """:data:`LONG_BURST_SCANS` scans with 50 µm of extra noise per axis, from a seeded scan."""
+    length = LONG_BURST_SCANS
+    start = int(np.random.default_rng([seed, FAULT_STREAM_TAG, 5]).integers(0, _int("n_scans", n_scans, length) - length + 1))
+    return FaultPlan(burst_start=start, burst_length=length, burst_noise_um=50.0, seed=seed), None
+
+
+def _far_home(seed: int) -> tuple[FaultPlan, NDArray[np.float64]]:
+    """No sensor fault; the run starts from a home :data:`FAR_HOME_OFFSET` away from
+    ``IRISS_HOME`` (signs of yaw and insertion from the seed; pitch always up, away from the
+    servos' 15° stop), so the tool, and the OCT field that follows it, are far from where the
+    registration was made."""
+    signs = np.where(np.random.default_rng([seed, FAULT_STREAM_TAG, 6]).random(2) < 0.5, -1.0, 1.0)
+    home = np.array(IRISS_HOME, dtype=np.float64)
+    dq = np.asarray(FAR_HOME_OFFSET, dtype=np.float64)
+    home += [signs[0] * dq[0], dq[1], signs[1] * dq[2], dq[3]]
+    return FaultPlan(seed=seed), home
+
+
 _SCENARIOS: dict[str, ScenarioFn] = {
     "outliers": _outliers,
     "lost": _lost,
@@ -103,7 +164,24 @@ _SCENARIOS: dict[str, ScenarioFn] = {
     "burst": _burst,
     "saturation": _saturated,
     "singular": _singular,
+    "outliers_drift": _outliers_drift,
+    "lost_burst": _lost_burst,
+    "long_burst": _long_burst,
+    "far_home": _far_home,
 }
+
+
+def fault_drift(name: str) -> OctDrift | None:
+    """The OCT-robot drift the sensor of a run of fault kind ``name`` has besides its plan:
+    :data:`DRIFT_SCALE` times the paper rig's for ``"outliers_drift"``, None (the sensor's own,
+    none for a direct measurement) for every other kind."""
+    if name not in _SCENARIOS:
+        raise ValueError(f"name: expected one of {sorted(_SCENARIOS)}, got {name!r}")
+    if name != "outliers_drift":
+        return None
+    d = OctDrift()
+    return replace(d, linear_um_per_min=tuple(DRIFT_SCALE * v for v in d.linear_um_per_min),
+                   random_walk_um_per_sqrt_min=DRIFT_SCALE * d.random_walk_um_per_sqrt_min)
 
 
 def fault_envelope(name: str) -> SafetyEnvelope:

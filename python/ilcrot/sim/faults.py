@@ -95,6 +95,9 @@ class FaultPlan:
         Scans in the burst: scans ``burst_start .. burst_start + burst_length - 1``.
     burst_noise_um : float
         Standard deviation per axis (µm) of the isotropic Gaussian noise added during the burst.
+    burst_lost_fraction : float
+        Probability that a scan inside the burst is lost (the larger of this and
+        ``lost_fraction`` applies there): lost scans during a noise burst.
     registration_deg : float
         Every measured tip is rotated by this angle (degrees, 0-180) about a unit axis drawn
         from ``seed``, about ``registration_pivot_mm``: the registration is off by that rotation.
@@ -114,6 +117,7 @@ class FaultPlan:
     burst_start: int | None = None
     burst_length: int = 8
     burst_noise_um: float = 50.0
+    burst_lost_fraction: float = 0.0
     registration_deg: float = 0.0
     registration_pivot_mm: tuple[float, float, float] = (0.0, 0.0, 0.0)
     saturation: Any = None
@@ -131,6 +135,7 @@ class FaultPlan:
             put(self, "burst_start", _int("burst_start", self.burst_start, 0))
         put(self, "burst_length", _int("burst_length", self.burst_length, 1))
         put(self, "burst_noise_um", _nonneg("burst_noise_um", self.burst_noise_um))
+        put(self, "burst_lost_fraction", _fraction("burst_lost_fraction", self.burst_lost_fraction))
         deg = _nonneg("registration_deg", self.registration_deg)
         if deg > 180.0:
             raise ValueError(f"registration_deg: expected an angle in [0, 180], got {self.registration_deg!r}")
@@ -221,7 +226,8 @@ class FaultySensor:
         scan = self.scans
         self.scans += 1
         p, rng = self.plan, self._rng
-        lost = rng.random() < p.lost_fraction
+        # one draw whatever the window, so the stream stays a function of the scan number
+        lost = rng.random() < (max(p.lost_fraction, p.burst_lost_fraction) if p.in_burst(scan) else p.lost_fraction)
         outlier = rng.random() < p.outlier_fraction
         size = rng.uniform(*p.outlier_mm)
         direction = rng.standard_normal(3)

@@ -1,0 +1,135 @@
+#!/usr/bin/env bash
+# Mutation testing of the Rust cores with cargo-mutants (`cargo install cargo-mutants`).
+#
+#   scripts/mutants.sh list   [CRATE...]          count the mutants per crate
+#   scripts/mutants.sh run    CRATE [K/N] [FILE]  run shard K of N (default 1/1) of CRATE,
+#                                                 optionally only the mutants of one source FILE
+#   scripts/mutants.sh all    CRATE N             every shard of CRATE in turn, skipping the
+#                                                 shards already done (resume after a stop)
+#   scripts/mutants.sh diff   [BASE]              the mutants in the diff against BASE (default:
+#                                                 the merge base with main, or on main itself
+#                                                 HEAD~1, its previous, CI-passed commit); exits 0 at
+#                                                 once when the diff touches no core; installs
+#                                                 cargo-mutants if it is missing; stops after
+#                                                 MUTANTS_DIFF_BUDGET_S (600) s; survivors fail
+#                                                 only with MUTANTS_STRICT=1
+#   scripts/mutants.sh score  [CRATE...]          caught / viable per crate over the shards run
+#
+# Shards are round-robin (mutant i on shard i mod N), so any one shard is a sample spread over
+# every file of the crate. Each shard writes target/mutants/CRATE/K-of-N/mutants.out; a shard whose outcomes.json is
+# complete is not run again. The cores' test suites run under mutation with the exhaustive
+# no-panic fuzz shrunk to 64 cases (NO_PANIC_CASES; it checks that bad input gives an error,
+# and at 4096 cases it alone takes most of a mutant's test time) and proptest's own cases as
+# the tests set them. Every mutant gets a timeout of 3x the clean test time (cargo-mutants'
+# default) and at least 60 s.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+CORES=(ilc_core oct_geom insertion)
+export NO_PANIC_CASES="${NO_PANIC_CASES:-64}"
+export CARGO_TERM_QUIET=true
+NICE=(nice -n 10)
+
+have() {
+    if ! cargo mutants --version >/dev/null 2>&1; then
+        echo "mutants.sh: cargo-mutants is not installed (cargo install --locked cargo-mutants)" >&2
+        exit 3
+    fi
+}
+
+common=(--no-shuffle --sharding round-robin --minimum-test-timeout 60 --jobs 1 --baseline run --copy-target true --cap-lints true)
+
+case "${1:-}" in
+list)
+    have
+    shift
+    for c in "${@:-${CORES[@]}}"; do
+        printf '%s %s\n' "$c" "$(cargo mutants --list -p "$c" | wc -l)"
+    done
+    ;;
+run)
+    have
+    crate="${2:?crate}"
+    shard="${3:-1/1}"
+    file="${4:-}"
+    out="target/mutants/$crate/${shard/\//-of-}${file:+-$(basename "$file" .rs)}"
+    if [ -f "$out/mutants.out/outcomes.json" ] && grep -q '"end_time"' "$out/mutants.out/outcomes.json"; then
+        echo "mutants.sh: $out already done" >&2
+        exit 0
+    fi
+    mkdir -p "$out"
+    args=("${common[@]}" -p "$crate" --shard "$shard" --output "$out")
+    [ -n "$file" ] && args+=(--file "$file")
+    # cargo-mutants exits 2 when mutants survive: that is a result, not a failure of the script
+    "${NICE[@]}" cargo mutants "${args[@]}" || [ $? -eq 2 ] || [ $? -eq 3 ]
+    ;;
+all)
+    crate="${2:?crate}"
+    n="${3:?shards}"
+    for k in $(seq 0 $((n - 1))); do
+        "$0" run "$crate" "$k/$n"
+    done
+    ;;
+diff)
+    have
+    base="${2:-}"
+    if [ -z "$base" ]; then
+        # a branch: where it left main; main itself (CI's clone): its previous commit
+        for ref in origin/main main; do
+            base="$(git merge-base HEAD "$ref" 2>/dev/null || true)"
+            [ -n "$base" ] && break
+        done
+        if [ -z "$base" ] || [ "$base" = "$(git rev-parse HEAD)" ]; then
+            base="$(git rev-parse HEAD~1 2>/dev/null || true)"
+        fi
+    fi
+    if [ -z "$base" ]; then
+        echo "mutants.sh diff: no base commit to compare with: skipped" >&2
+        exit 0
+    fi
+    git diff "$base" -- 'crates/ilc_core/src/*.rs' 'crates/ilc_core/src/**/*.rs' \
+        'crates/oct_geom/src/*.rs' 'crates/insertion/src/*.rs' >target/mutants.diff
+    if [ ! -s target/mutants.diff ]; then
+        echo "mutants.sh diff: no core source changed since ${base:0:12}: skipped" >&2
+        exit 0
+    fi
+    if ! cargo mutants --version >/dev/null 2>&1; then
+        cargo install --locked --quiet cargo-mutants
+    fi
+    status=0
+    timeout "${MUTANTS_DIFF_BUDGET_S:-600}" "${NICE[@]}" cargo mutants --no-shuffle --jobs 1 --baseline skip \
+        --timeout 120 --in-diff target/mutants.diff --output target/mutants/diff || status=$?
+    missed=target/mutants/diff/mutants.out/missed.txt
+    if [ -s "$missed" ]; then
+        echo "mutants.sh diff: mutants of this change that no test catches:" >&2
+        cat "$missed" >&2
+    fi
+    case $status in
+    0) ;;
+    124) echo "mutants.sh diff: stopped after ${MUTANTS_DIFF_BUDGET_S:-600} s (CI's budget); the rest not run" >&2 ;;
+    2) [ "${MUTANTS_STRICT:-0}" = 1 ] && exit 2 ;;
+    3) ;;  # timeouts: a mutant that hangs the tests is caught
+    *) exit "$status" ;;
+    esac
+    ;;
+score)
+    shift
+    python3 - "${@:-${CORES[@]}}" <<'EOF'
+import json, pathlib, sys
+for crate in sys.argv[1:]:
+    counts = {}
+    for f in sorted(pathlib.Path("target/mutants", crate).glob("*/mutants.out/outcomes.json")):
+        for o in json.loads(f.read_text())["outcomes"]:
+            if o["scenario"] == "Baseline":
+                continue
+            counts[o["summary"]] = counts.get(o["summary"], 0) + 1
+    caught = counts.get("CaughtMutant", 0) + counts.get("Timeout", 0)
+    viable = caught + counts.get("MissedMutant", 0)
+    pct = f"{100 * caught / viable:.1f} %" if viable else "-"
+    print(f"{crate}: {caught}/{viable} viable caught ({pct}); unviable {counts.get('Unviable', 0)}; {counts}")
+EOF
+    ;;
+*)
+    sed -n '2,19p' "$0"
+    exit 64
+    ;;
+esac
