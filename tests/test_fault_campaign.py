@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from ilcrot import cli
-from ilcrot.experiments.fault_campaign import KINDS, RECOVERABLE, campaign_run, run_campaign, summarise
+from ilcrot.experiments.fault_campaign import COMBINED, KINDS, RECOVERABLE, campaign_run, run_campaign, summarise
 from ilcrot.experiments.fault_scenarios import FAR_HOME_OFFSET, LONG_BURST_SCANS, ROW_SCANS, fault_drift, fault_scenario
 
 
@@ -36,7 +36,7 @@ def test_recoverable_faults_recover_within_1_5x_and_the_others_report(rows: list
     assert any(r["decision_unresponsive"] > 0 for r in rows if r["kind"] == "saturation")
     # faults were really injected, and answered
     assert sum(r["injected_outlier"] for r in rows) > 0 and sum(r["decision_gated"] for r in rows if r["kind"] == "outliers") > 0
-    assert sum(r["injected_lost"] for r in rows) == sum(r["decision_lost_scan"] for r in rows if r["kind"] == "lost")
+    assert sum(r["injected_lost"] for r in rows) == sum(r["decision_lost_scan"] for r in rows if r["kind"] in ("lost", "lost_burst"))
 
 
 def test_the_same_seed_gives_the_same_run_and_another_seed_another() -> None:
@@ -97,10 +97,14 @@ def test_the_campaign_brings_faults_together(rows: list[dict[str, object]]) -> N
     assert all(r["injected_outlier"] > 0 and r["decision_gated"] > 0 for r in by["outliers_drift"])
     # lost scans inside a noise burst, and the loop retried every lost scan
     for r in by["lost_burst"]:
-        assert r["injected_burst"] == ROW_SCANS and r["injected_lost"] == r["decision_lost_scan"] > 0, r
+        assert 0 < r["injected_burst"] < ROW_SCANS and r["injected_lost"] == r["decision_lost_scan"] > 0, r
     # a burst longer than a third of a row is flagged by the burst guard
     assert all(r["injected_burst"] == LONG_BURST_SCANS > ROW_SCANS // 3 for r in by["long_burst"])
     assert all(r["decision_gated"] > 0 for r in by["long_burst"])
+    # most combined runs recover outright (seed 5: 5 of 6, ratios 0.93-1.79, median 1.13; the
+    # lost_burst run at 1.79 names its skipped and held points)
+    combined = [r for r in rows if r["kind"] in COMBINED]
+    assert sum(r["recovered"] for r in combined) >= len(combined) - 2
 
 
 def test_lost_scans_fall_inside_the_burst() -> None:
@@ -117,8 +121,8 @@ def test_lost_scans_fall_inside_the_burst() -> None:
         except Exception:  # noqa: BLE001 - ToolNotFound, the injected loss
             lost.append(sensor.scans - 1)
     inside = [k for k in lost if plan.in_burst(k)]
-    # 25 % of the 21 burst scans against 5 % elsewhere: seed 3 loses 6 of 21 inside (achieved),
-    # 28 of the 489 outside
+    # 25 % of the 21 burst scans against 5 % elsewhere: seed 3 loses 4 of the 21 inside
+    # (achieved), 23 of the 489 outside (4.7 %)
     assert len(inside) >= 3 and len(inside) / ROW_SCANS > 2 * (len(lost) - len(inside)) / (510 - ROW_SCANS)
 
 

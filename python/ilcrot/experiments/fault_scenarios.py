@@ -172,7 +172,8 @@ _SCENARIOS: dict[str, ScenarioFn] = {
 
 
 def fault_drift(name: str) -> OctDrift | None:
-    """The OCT-robot drift the sensor of a run of fault kind ``name`` has besides its plan:
+    """The OCT-robot drift the sensors of a run of fault kind ``name`` (the faulty one and its
+    clean twin alike: the drift is the rig's condition, the faults come on top) have:
     :data:`DRIFT_SCALE` times the paper rig's for ``"outliers_drift"``, None (the sensor's own,
     none for a direct measurement) for every other kind."""
     if name not in _SCENARIOS:
