@@ -36,7 +36,7 @@ have() {
     fi
 }
 
-common=(--no-shuffle --sharding round-robin --minimum-test-timeout 60 --jobs 1 --baseline run --copy-target true --cap-lints true)
+common=(--no-shuffle --sharding round-robin --minimum-test-timeout 60 --jobs 1 --baseline run --copy-target true)
 
 case "${1:-}" in
 list)

@@ -36,19 +36,21 @@ def _arc(n: int, radius: float, arc_deg: float, noise: float, outliers: float, s
 # --- the tip against the truth ----------------------------------------------------------------
 
 
+# tip_tol_um: 3x the tip error achieved on the case (0.035, 0.088, 0.12, 0.28, 0.24 µm)
 @pytest.mark.parametrize(
-    ("elev", "az", "radius", "tissue_gain", "tool_gain"),
-    [(15, 20, 60, 1, 1), (28, 140, 150, 1, 1), (40, 250, 250, 1, 1), (25, 60, 100, 3, 1), (35, 300, 120, 1, 1 / 3)],
+    ("elev", "az", "radius", "tissue_gain", "tool_gain", "tip_tol_um"),
+    [(15, 20, 60, 1, 1, 0.1), (28, 140, 150, 1, 1, 0.27), (40, 250, 250, 1, 1, 0.36), (25, 60, 100, 3, 1, 0.85),
+     (35, 300, 120, 1, 1 / 3, 0.72)],
 )
-def test_extracted_tip_matches_the_simulated_truth(elev, az, radius, tissue_gain, tool_gain) -> None:
+def test_extracted_tip_matches_the_simulated_truth(elev, az, radius, tissue_gain, tool_gain, tip_tol_um) -> None:
     scan = oct_.simulate_volume(
         [520.0, 500.0, 560.0], _axis(elev, az), radius_um=radius, shape=(128, 128, 256), voxel_um=VOX,
         seed=int(elev), tissue_gain=tissue_gain, tool_gain=tool_gain, tissue_surface_um=640.0,
     )  # fmt: skip
     tip = oct_.extract_tip(scan.volume, scan.voxel_um)
-    assert np.linalg.norm(tip.tip_um - scan.tip_um) < 10.0
-    assert _angle_deg(tip.axis, scan.axis) < 0.5
-    assert abs(tip.radius_um / radius - 1) < 0.03
+    assert np.linalg.norm(tip.tip_um - scan.tip_um) < tip_tol_um
+    assert _angle_deg(tip.axis, scan.axis) < 0.0035  # achieved 0.0004-0.0011°
+    assert abs(tip.radius_um / radius - 1) < 2e-4  # achieved 2-6e-5
     assert tip.inlier_fraction > 0.8 and tip.n_points > 100 and tip.shaft_at_boundary
     assert "TipResult(tip_um=" in repr(tip)
 
@@ -56,7 +58,7 @@ def test_extracted_tip_matches_the_simulated_truth(elev, az, radius, tissue_gain
 def test_tip_near_the_edge_of_the_volume_is_found() -> None:
     scan = oct_.simulate_volume([990.0, 60.0, 500.0], _axis(30, -20), radius_um=90, seed=4, tissue_surface_um=640.0)
     tip = oct_.extract_tip(scan.volume, scan.voxel_um)
-    assert np.linalg.norm(tip.tip_um - scan.tip_um) < 10.0
+    assert np.linalg.norm(tip.tip_um - scan.tip_um) < 9.0  # achieved 2.9 µm (the shaft is cut by the edge)
 
 
 def test_bevelled_tip_point_in_view_is_the_tip() -> None:

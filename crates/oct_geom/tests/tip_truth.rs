@@ -24,10 +24,13 @@ fn dist(a: [f64; 3], b: [f64; 3]) -> f64 {
 fn extracted_tip_matches_the_rendered_truth() {
     let shape = [96, 96, 256];
     let vox = [8.0, 8.0, 4.0];
-    for (k, &(elev, az, r)) in [
-        (15.0, 20.0, 60.0),
-        (30.0, 135.0, 150.0),
-        (40.0, 260.0, 250.0),
+    // (elevation °, azimuth °, radius µm, tip tolerance µm): the tolerance is 3x the tip error
+    // achieved on the case (1.17, 0.36, 0.14 µm); the axes agree to 0.0007-0.0015°, the radii
+    // to 1-3.4e-5
+    for (k, &(elev, az, r, tol)) in [
+        (15.0, 20.0, 60.0, 3.5),
+        (30.0, 135.0, 150.0, 1.1),
+        (40.0, 260.0, 250.0, 0.45),
     ]
     .iter()
     .enumerate()
@@ -39,20 +42,20 @@ fn extracted_tip_matches_the_rendered_truth() {
         let view = VolumeView::c_order(&vol, shape, vox).unwrap();
         let t = extract_tip(&view, &TipOptions::default()).unwrap();
         assert!(
-            dist(t.tip_um, n.tip_um) < 10.0,
+            dist(t.tip_um, n.tip_um) < tol,
             "tip {:?} vs {:?}",
             t.tip_um,
             n.tip_um
         );
         let cos = (0..3).map(|d| t.axis[d] * n.axis[d]).sum::<f64>();
         assert!(
-            cos > (0.5f64).to_radians().cos(),
+            cos > (0.005f64).to_radians().cos(),
             "axis {:?} vs {:?}",
             t.axis,
             n.axis
         );
         assert!(
-            (t.radius_um / r - 1.0).abs() < 0.03,
+            (t.radius_um / r - 1.0).abs() < 1e-4,
             "radius {} vs {r}",
             t.radius_um
         );
