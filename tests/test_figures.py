@@ -13,8 +13,21 @@ from ilcrot.experiments.metrics import path_error, trajectory_error
 PNG = b"\x89PNG\r\n\x1a\n"
 
 
-def is_png(path: Path) -> bool:
-    return path.stat().st_size > 10_000 and path.read_bytes()[:8] == PNG
+def _pixels(path: Path) -> np.ndarray:
+    from matplotlib.image import imread
+
+    assert path.read_bytes()[:8] == PNG, path
+    return np.asarray(imread(path))[..., :3]
+
+
+def is_png(path: Path, size_in: tuple[float, float]) -> bool:
+    """A PNG of the figure's size at the figures' 130 dpi with something drawn on it: more than
+    3 % of its pixels not white and more than 3 colours (a blank or axes-only frame has fewer)."""
+    img = _pixels(path)
+    h, w = img.shape[:2]
+    inked = (img < 0.95).any(axis=-1).mean()
+    colours = len(np.unique((img * 15).round().reshape(-1, 3), axis=0))
+    return (w, h) == (round(size_in[0] * 130), round(size_in[1] * 130)) and inked > 0.03 and colours > 3
 
 
 def test_every_figure_is_written_as_a_png(tmp_path: Path) -> None:
@@ -35,7 +48,21 @@ def test_every_figure_is_written_as_a_png(tmp_path: Path) -> None:
     figures.fast_trajectory(t, d, a, trajectory_error(d, a), path_error(d, a), path=tmp_path / "d.png")
     ref = np.stack([np.sin(t), np.cos(t), t, 100 * np.sin(t)])
     figures.dynamic_joints(t, ref, [ref, ref], [np.roll(ref, 20, 1), ref], path=tmp_path / "e.png")
-    assert all(is_png(tmp_path / f"{k}.png") for k in "abcde")
+    sizes = {"a": (17, 4.8), "b": (6.4, 4.2), "c": (13, 4.8), "d": (13, 4.6), "e": (13, 2.3 * 4 + 0.6)}
+    for k, size in sizes.items():
+        assert is_png(tmp_path / f"{k}.png", size), k
+
+
+def test_a_figure_draws_its_data() -> None:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as d:
+        a, b = Path(d) / "a.png", Path(d) / "b.png"
+        figures.rms_per_iteration([600, 100, 20, 8], noise_floor_um=5, path=a)
+        figures.rms_per_iteration([600, 300, 200, 150], noise_floor_um=5, path=b)
+        pa, pb = _pixels(a), _pixels(b)
+    # another curve, other pixels: the figure is drawn from the numbers, not a fixed frame
+    assert pa.shape == pb.shape and (np.abs(pa - pb) > 0.1).any(axis=-1).mean() > 0.002
 
 
 def test_figures_reject_misshapen_input() -> None:

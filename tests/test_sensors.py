@@ -33,7 +33,9 @@ def test_direct_sensor_is_the_true_tip_plus_seeded_noise() -> None:
     a, b = DirectSensor(TRUTH, 5.0, seed=3), DirectSensor(TRUTH, 5.0, seed=3)
     np.testing.assert_array_equal(a.measure(HOME), b.measure(HOME))
     samples = np.array([a.measure(HOME) for _ in range(400)]) - TRUTH.tip(HOME)
-    assert 4.0 < samples.std() * 1e3 < 6.0
+    # seed 3: 4.96 µm; the estimate of sigma from 1200 draws has a standard error of 0.10 µm,
+    # so 4.7-5.3 is a 3-sigma band around the 5 µm asked for
+    assert 4.7 < samples.std() * 1e3 < 5.3
 
 
 def test_simulated_oct_measures_the_true_tip_up_to_a_constant_registration_offset() -> None:
@@ -47,8 +49,10 @@ def test_simulated_oct_measures_the_true_tip_up_to_a_constant_registration_offse
         errs.append(oct_.measure(q) - TRUTH.tip(q))
     errs_um = np.array(errs) * 1e3
     # the registration error shifts every tip alike; what varies is the extraction noise
-    assert np.abs(errs_um).max() < 60.0
-    assert (errs_um - errs_um.mean(axis=0)).std() < 3.0
+    # seed 2: the offset is (2.1, 9.1, -10.4) µm, at most 10.6 µm on an axis (the set-up
+    # registration's 10 µm and 0.05°); what varies between rolls is at most 0.68 µm
+    assert np.abs(errs_um).max() < 32.0
+    assert np.abs(errs_um - errs_um.mean(axis=0)).max() < 2.0
     assert oct_.stats.scans >= 6 and oct_.stats.rejected == 0
 
 

@@ -200,7 +200,13 @@ fn dls_damps_a_singular_jacobian_and_reports_its_condition() {
         &Default::default(),
     )
     .unwrap();
-    assert!(up.dq.norm() < 1e3, "bounded correction {}", up.dq.norm());
+    // the damped correction for this 0.1 mm error is 5.56 (achieved, damping 0.01); an undamped
+    // or wrongly damped inverse would give an infinite or a vanishing one
+    assert!(
+        up.dq.norm() > 1.8 && up.dq.norm() < 17.0,
+        "bounded correction {}",
+        up.dq.norm()
+    );
     assert!(up.condition > 1e6);
     let exact = DlsOptions {
         max_damping: 0.0,
