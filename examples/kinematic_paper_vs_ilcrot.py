@@ -4,6 +4,7 @@ and rig seeds: measured RMS after 4 updates, the true table error at the end, th
     python examples/kinematic_paper_vs_ilcrot.py            # the OCT's noise 8/8/4 µm, measured directly
     python examples/kinematic_paper_vs_ilcrot.py --oct      # the simulated OCT in the loop (slow)
     python examples/kinematic_paper_vs_ilcrot.py --means    # ilcrot without each of its means, in turn
+    python examples/kinematic_paper_vs_ilcrot.py --quick    # one robot, one seed (the test suite's)
 
 The rig: per-move joint non-repeatability, backlash and OCT-robot drift (``Transmission()``,
 ``OctDrift()``); robots: the default IRISS (850 µm excursion) and ``IrissErrors.random(seed)``.
@@ -40,8 +41,11 @@ if "--means" in sys.argv:
               + f"   scans {runs[0].scans}")
     sys.exit(0)
 
+quick = "--quick" in sys.argv
 robots = {"default": ilcrot.IrissErrors.default(), **{f"random({s})": ilcrot.IrissErrors.random(s) for s in (1, 2, 3)}}
-seeds = (0,) if use_oct else (0, 1, 2)
+if quick:
+    robots = {"default": robots["default"]}
+seeds = (0,) if use_oct or quick else (0, 1, 2)
 print(f"{'robot':>10} {'seed':>4} | {'paper: meas@4':>13} {'true':>6} {'scans':>5} | {'ilcrot: true':>12} {'scans':>5} | "
       f"{'true ratio':>10} {'scan ratio':>10}")
 for name, errors in robots.items():

@@ -64,13 +64,20 @@ def test_the_report_quotes_every_number_of_results_json(demo) -> None:  # noqa: 
             assert f"{_fmt(row['paper_algorithm'])} {row['unit']}" in line, row["quantity"]
 
 
+# (kinematic, dynamic q4) bounds on final / first error: 3x what the small scenario achieves,
+# kinematic true RMS 694 -> 19.3 µm (paper, 0.028) and 15.0 µm (ilcrot, 0.022); q4's largest
+# error 63.6 -> 6.65 (paper, 0.105) and 2.96 (ilcrot, 0.047)
+DROPS = {"paper_algorithm": (0.084, 0.31), "ilcrot": (0.065, 0.14)}
+
+
 def test_learning_reduces_both_errors_for_both_algorithms_on_the_small_scenario(demo) -> None:  # noqa: ANN001
-    for alg in ("paper_algorithm", "ilcrot"):
+    for alg, (kin_drop, q4_drop) in DROPS.items():
         kin, dyn = demo.results["kinematic"][alg], demo.results["dynamic"][alg]
-        assert kin["true_rms_um"][-1] < 0.1 * kin["true_rms_um"][0], alg  # 643 -> ~10-20 um
+        assert kin["true_rms_um"][-1] < kin_drop * kin["true_rms_um"][0], alg
         q4 = next(j for j in dyn["joints"] if j["name"] == "q4")
-        assert q4["max_error"][-1] < 0.2 * q4["max_error"][0], alg
+        assert q4["max_error"][-1] < q4_drop * q4["max_error"][0], alg
     reg = demo.results["registration"]
+    # residual achieved 9.3 µm
     assert reg["residual_um"] < 20 and reg["rotation_error_deg"]["after"] < reg["rotation_error_deg"]["before"]
 
 

@@ -146,3 +146,17 @@ def test_the_far_home_is_far_and_inside_the_servo_limits() -> None:
     lo = np.array([s.position_min for s in iriss_servos()])
     hi = np.array([s.position_max for s in iriss_servos()])
     assert ((homes >= lo) & (homes <= hi)).all()
+
+
+def test_the_oct_field_follows_a_far_home() -> None:
+    """With the simulated OCT in the loop, a run 20° of yaw and 1.5 mm of insertion from the
+    default home still finds the tool in its scan field and learns (small grid, 2 updates)."""
+    from ilcrot.kinematic.loop import KinematicGrid
+
+    grid = KinematicGrid(depth_mm=[0.0, 1.0], roll_deg=[0.0, 60.0, 120.0, 180.0])
+    r = campaign_run(9, seed=0, measure="oct", grid=grid, iterations=2)
+    assert r["kind"] == "far_home" and r["safe"] and r["passed"], r
+    # seed 0: 31 commands, the true RMS 17.5 µm against the clean twin's 12.1 (1.44x); every
+    # scan of the reference round found the tool (nothing stopped the run)
+    assert r["stopped"] is None and r["commands"] >= 24
+    assert r["faulty_true_rms_um"] < 0.1 * r["start_true_rms_um"], r

@@ -14,7 +14,7 @@ HELP = "fault-injection campaign: seeded faulty kinematic-ILC runs, checked for 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the command's arguments."""
-    parser.add_argument("--runs", type=int, default=200, help="runs, cycling through the six fault kinds (default 200)")
+    parser.add_argument("--runs", type=int, default=200, help="runs, cycling through the fault kinds (default 200)")
     parser.add_argument("--seed", type=int, default=0, help="master seed of the campaign (default 0)")
     parser.add_argument("--iterations", type=int, default=4, help="kinematic ILC updates per run (default 4)")
     parser.add_argument("--measure", choices=("direct", "oct"), default="direct",

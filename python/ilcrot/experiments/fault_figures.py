@@ -45,7 +45,7 @@ def recovery(rows: list[dict[str, Any]], path: str | Path | None = None) -> Figu
     scale), with the 1.5x recovery bound; a filled marker passed (safe, and recovered or
     reported), a red cross failed."""
     kinds = _kinds(rows)
-    fig, ax = plt.subplots(figsize=(8.0, 4.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(max(8.0, 1.15 * len(kinds)), 4.2), layout="constrained")
     rng = np.random.default_rng(0)  # jitter only
     for x, kind in enumerate(kinds):
         sel = [r for r in rows if r["kind"] == kind]
@@ -72,7 +72,7 @@ def decisions(rows: list[dict[str, Any]], path: str | Path | None = None) -> Fig
     """Mean number of each safety-envelope decision per run, per fault kind (log scale)."""
     kinds = _kinds(rows)
     actions = [a for a in ACTIONS if any(r[f"decision_{a}"] for r in rows)]
-    fig, ax = plt.subplots(figsize=(9.0, 4.2), layout="constrained")
+    fig, ax = plt.subplots(figsize=(max(9.0, 1.2 * len(kinds)), 4.2), layout="constrained")
     width = 0.8 / max(1, len(actions))
     cmap = plt.get_cmap("tab10")
     for n, action in enumerate(actions):
