@@ -39,7 +39,7 @@ def load(path: Path = RECORDS) -> list[dict[str, Any]]:
         return []
     data = json.loads(path.read_text(encoding="utf-8"))
     if not isinstance(data, list):
-        raise ValueError(f"{path}: expected a JSON list of records")
+        raise ValueError(f"{path}: expected a JSON list of records")  # noqa: TRY004 - the file holds the wrong value
     return data
 
 
@@ -115,8 +115,9 @@ def faults(runs: int, seed: int) -> list[tuple[str, str, str, Any, str]]:
          a["true_tip_step_max_um"], "µm"),
     ]
     for kind, b in s["by_kind"].items():
-        figs.append((doc, f"faults.{seed}.{kind}", f"fault campaign, seed {seed}, {kind}: passed; final / clean twin (median, max)",
-                     f"{b['passed']}/{b['runs']}; {b['ratio_median']:.2f}, {b['ratio_max']:.2f}", ""))
+        figs.append((doc, f"faults.{seed}.{kind}",
+                     f"fault campaign, seed {seed}, {kind}: passed, recovered within 1.5x; final / clean twin (median, max)",
+                     f"{b['passed']}/{b['runs']}, {b['recovered']}/{b['runs']}; {b['ratio_median']:.2f}, {b['ratio_max']:.2f}", ""))
     return figs
 
 
@@ -138,7 +139,7 @@ def mutants() -> list[tuple[str, str, str, Any, str]]:
     """Figures of ``scripts/mutants.sh score``: caught / viable mutants per core."""
     out = _run(["bash", "scripts/mutants.sh", "score"])
     figs = []
-    for m in re.finditer(r"^(\w+): (\d+)/(\d+) viable caught \(([\d.]+) %\)", out, re.M):
+    for m in re.finditer(r"^(\w+): (\d+)/(\d+) viable caught \(([\d.]+) %\)", out, re.MULTILINE):
         figs.append(("BENCHMARKS.md", f"mutants.{m[1]}", f"mutants caught in {m[1]} (of the viable mutants run)",
                      f"{m[2]}/{m[3]} ({m[4]} %)", ""))
     return figs

@@ -29,13 +29,13 @@ def test_fig7_prints_a_falling_rms_and_draws_it(tmp_path: Path) -> None:
     res = _run([str(EXAMPLES / "fig7_kinematic_convergence.py"), str(tmp_path / "f.png")], tmp_path)
     assert (tmp_path / "f.png").stat().st_size > 10_000
     rms = [float(v) for v in re.search(r"RMS per iteration \(µm\): \[(.*)\]", res.stdout)[1].split(",")]  # type: ignore[index]
-    assert len(rms) == 5 and rms[-1] < 0.1 * rms[0], rms
+    # achieved: 641.2 -> 11.6 µm (0.018)
+    assert len(rms) == 5 and rms[-1] < 0.054 * rms[0], rms
 
 
 def test_full_pipeline_example_runs_the_demo_on_a_reduced_scenario(tmp_path: Path) -> None:
-    from test_demo import SMALL
-
     from ilcrot.experiments.scenario import scenario_from_dict, scenario_toml
+    from test_demo import SMALL
 
     toml = tmp_path / "small.toml"
     toml.write_text(scenario_toml(scenario_from_dict(SMALL)), encoding="utf-8")
@@ -44,12 +44,13 @@ def test_full_pipeline_example_runs_the_demo_on_a_reduced_scenario(tmp_path: Pat
         assert str(tmp_path / "demo" / fig) in res.stdout and (tmp_path / "demo" / fig).stat().st_size > 10_000
 
 
-def test_paper_vs_ilcrot_example_prints_its_table(tmp_path: Path) -> None:
+def test_paper_vs_ilcrot_example_shows_ilcrot_below_the_paper_algorithm(tmp_path: Path) -> None:
     res = _run([str(EXAMPLES / "kinematic_paper_vs_ilcrot.py"), "--quick"], tmp_path)
     rows = [ln for ln in res.stdout.splitlines() if ln.strip().startswith("default")]
     assert len(rows) == 1, res.stdout
+    # ilcrot's true table error over the paper algorithm's: achieved 4.3 / 21.0 µm = 0.21
     ratio = float(rows[0].split("|")[-1].split()[0])
-    assert 0.1 < ratio < 3.0, rows  # ilcrot's true error over the paper algorithm's
+    assert 0.07 < ratio < 0.63, rows
 
 
 def test_hardware_template_dry_run_drives_the_template(tmp_path: Path) -> None:
@@ -73,7 +74,7 @@ def test_the_lab_sensor_of_the_template_moves_without_a_scan() -> None:
     moved: list[list[float]] = []
 
     class Lab(mod.LabOctSensor):  # type: ignore[misc, name-defined]
-        def move_and_settle(self, q):  # noqa: ANN001, ANN202
+        def move_and_settle(self, q):
             moved.append(list(q))
 
     sensor = Lab(None, None, voxel_um=(8.0, 8.0, 4.0))

@@ -23,10 +23,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ilcrot._internal.validate import integer as _int
+from ilcrot.kinematic.safety import SafetyEnvelope
+from ilcrot.robot import IRISS_HOME
 from ilcrot.sim.drift import OctDrift
 from ilcrot.sim.faults import FAULT_STREAM_TAG, FaultPlan
-from ilcrot.robot import IRISS_HOME
-from ilcrot.kinematic.safety import SafetyEnvelope
 
 __all__ = [
     "DEFAULT_RUN_SCANS",
@@ -181,7 +181,8 @@ def fault_drift(name: str) -> OctDrift | None:
     if name != "outliers_drift":
         return None
     d = OctDrift()
-    return replace(d, linear_um_per_min=tuple(DRIFT_SCALE * v for v in d.linear_um_per_min),
+    x, y, z = d.linear_um_per_min
+    return replace(d, linear_um_per_min=(DRIFT_SCALE * x, DRIFT_SCALE * y, DRIFT_SCALE * z),
                    random_walk_um_per_sqrt_min=DRIFT_SCALE * d.random_walk_um_per_sqrt_min)
 
 
