@@ -8,7 +8,6 @@ two agree, so a figure typed by hand into the block fails the suite.
 
     python benchmarks/_record.py faults [--runs 200] [--seed 0]   # RELIABILITY.md: the fault campaign
     python benchmarks/_record.py kinematics                       # BENCHMARKS.md: tip + Jacobian vs rtb
-    python benchmarks/_record.py mutants                          # BENCHMARKS.md: mutation scores
     python benchmarks/_record.py render                           # rewrite both blocks from the records
 
 Each subcommand runs its command, parses what it prints, replaces the records of that command's
@@ -124,7 +123,8 @@ def faults(runs: int, seed: int) -> list[tuple[str, str, str, Any, str]]:
 def kinematics() -> list[tuple[str, str, str, Any, str]]:
     """Figures of ``python benchmarks/bench_kinematics.py``."""
     out = _run([sys.executable, "benchmarks/bench_kinematics.py"])
-    m = re.search(r"ilcrot ([\d.]+) us, rtb ([\d.]+) us, ratio (\d+)x", out)
+    m = re.search(r"ilcrot batched \(10000 poses\): +([\d.]+) us/pose.*?rtb fkine \+ jacob0 loop: +([\d.]+) us/pose"
+                  r".*?ratio \(rtb / ilcrot batched\): +(\d+)x", out, re.S)
     if m is None:
         raise ValueError(f"bench_kinematics.py printed no summary line:\n{out}")
     doc = "BENCHMARKS.md"
@@ -135,16 +135,6 @@ def kinematics() -> list[tuple[str, str, str, Any, str]]:
     ]
 
 
-def mutants() -> list[tuple[str, str, str, Any, str]]:
-    """Figures of ``scripts/mutants.sh score``: caught / viable mutants per core."""
-    out = _run(["bash", "scripts/mutants.sh", "score"])
-    figs = []
-    for m in re.finditer(r"^(\w+): (\d+)/(\d+) viable caught \(([\d.]+) %\)", out, re.MULTILINE):
-        figs.append(("BENCHMARKS.md", f"mutants.{m[1]}", f"mutants caught in {m[1]} (of the viable mutants run)",
-                     f"{m[2]}/{m[3]} ({m[4]} %)", ""))
-    return figs
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point (see the module docs)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -153,7 +143,6 @@ def main(argv: list[str] | None = None) -> int:
     f.add_argument("--runs", type=int, default=200)
     f.add_argument("--seed", type=int, default=0)
     sub.add_parser("kinematics")
-    sub.add_parser("mutants")
     sub.add_parser("render")
     args = parser.parse_args(argv)
     records = load()
@@ -161,8 +150,6 @@ def main(argv: list[str] | None = None) -> int:
         figs, command = faults(args.runs, args.seed), f"ilcrot faults --runs {args.runs} --seed {args.seed} --json -"
     elif args.what == "kinematics":
         figs, command = kinematics(), "python benchmarks/bench_kinematics.py"
-    elif args.what == "mutants":
-        figs, command = mutants(), "scripts/mutants.sh score"
     else:
         figs, command = [], ""
     date = _now()
