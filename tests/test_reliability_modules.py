@@ -1,5 +1,5 @@
 """Bad input at the public entries of ilcrot.experiments.metrics, config, report, state and sweep, and at
-the dynamic-ILC filters whose names DESIGN.md fixes (through ``ilcrot._core`` until they are
+the dynamic-ILC filters whose names docs/DESIGN.md fixes (through ``ilcrot._core`` until they are
 re-exported): a clean error naming the argument, or a finite result; never a crash.
 """
 
@@ -226,7 +226,7 @@ def test_sweep_names_seeds_and_workers(seeds: Any, workers: Any) -> None:
     check("sweep.table_text", sweep.table_text, seeds, names=["rows"])
 
 
-# --- dynamic-ILC filters (names fixed by DESIGN.md; ilcrot._core until re-exported) -----------
+# --- dynamic-ILC filters (names fixed by docs/DESIGN.md; ilcrot._core until re-exported) -----------
 
 # Every dtype ``signal`` makes (complex, str and object included: RELIABILITY.md F1/F2, fixed),
 # and orders / tap counts / windows / gains of the wrong type or beyond int64 (F3/F4/F7, fixed).

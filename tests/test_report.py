@@ -51,3 +51,24 @@ def test_results_json_round_trips_numpy_values_and_refuses_nan(tmp_path: Path) -
     with pytest.raises(ValueError):
         write_json(tmp_path / "bad.json", {"x": float("nan")})
     assert json.loads(path.read_text())["rms_um"] == [850.0, 20.0]  # a failed write leaves the old file
+
+
+def test_report_shows_figures_in_the_papers_order_each_with_its_caption(tmp_path: Path) -> None:
+    from ilcrot.experiments.figures import CAPTIONS
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [1, 0])
+    names = ["budget.png", "fig7_rms_per_iteration.png", "fig5_tip_paths.png", "fig6_tool_in_volume.png", "own.png"]
+    for n in names:
+        fig.savefig(tmp_path / n)
+    plt.close(fig)
+    entries = [(f"title of {n}", tmp_path / n) for n in names[:-1]] + [("mine", tmp_path / "own.png", "My own sentence.")]
+    md, page = write_report(tmp_path / "out", title="t", comparisons=[], figures=entries)
+    text = md.read_text()
+    order = [text.index(f"### title of {n}") for n in ("fig5_tip_paths.png", "fig6_tool_in_volume.png",
+                                                       "fig7_rms_per_iteration.png", "budget.png")]
+    assert order == sorted(order) and text.index("### mine") > order[-1]  # 5, 6, 7, then the rest as given
+    assert f"*{CAPTIONS['fig7_rms_per_iteration.png']}*" in text and "*My own sentence.*" in text
+    body = page.read_text()
+    assert body.index('id="fig5_tip_paths"') < body.index('id="fig6_tool_in_volume"') < body.index('id="fig7_rms_per_iteration"')
+    assert body.count('<p class="caption">') == 5

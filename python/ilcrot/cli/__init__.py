@@ -6,7 +6,9 @@ only when their command runs, so ``ilcrot --help`` stays fast.
 
 Errors a user can fix (bad arguments, unreadable files, invalid scenarios) are printed as one
 line, ``ilcrot <command>: error: ...``, with exit status 2; machine output (JSON) goes to the
-file named by ``--json`` or to stdout, progress and messages to stderr.
+file named by ``--json`` or to stdout, progress and messages to stderr. Ctrl-C prints one
+line, what was saved and how to continue, and exits with status 130. A module may define
+``interrupted(args, argv) -> str`` to say what it saved (``ilcrot kinematic --state``).
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import sys
 from collections.abc import Sequence
 
 from ilcrot._core import __version__
+from ilcrot.cli._common import one_line_errors, with_micro
 
 #: command name -> module under ilcrot.cli
 COMMANDS: dict[str, str] = {
@@ -43,11 +46,13 @@ def build_parser() -> argparse.ArgumentParser:
         description="Iterative learning control for precise rotational needle insertion.",
     )
     parser.add_argument("--version", action="version", version=f"ilcrot {__version__}")
+    one_line_errors(parser, "ilcrot")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         module = _load(name)
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)
         module.add_arguments(p)
+        one_line_errors(p, f"ilcrot {name}")  # after the module's own, so every command says it alike
     return parser
 
 
@@ -62,5 +67,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(module.run(args) or 0)
     except (ValueError, TypeError, OSError) as exc:
-        print(f"ilcrot {args.command}: error: {exc}", file=sys.stderr)
+        print(f"ilcrot {args.command}: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        hook = getattr(module, "interrupted", None)
+        said = hook(args, list(sys.argv[1:] if argv is None else argv)) if hook is not None else "nothing was saved"
+        lead = "\n" if sys.stderr.isatty() else ""  # past the terminal's echoed ^C
+        print(f"{lead}ilcrot {args.command}: interrupted; {said}", file=sys.stderr)
+        return 130
+
+
+def _one_line(exc: BaseException) -> str:
+    """The error's message on one line (a multi-line message is joined with "; ")."""
+    text = str(exc) or type(exc).__name__
+    return with_micro("; ".join(part.strip() for part in text.splitlines() if part.strip()))

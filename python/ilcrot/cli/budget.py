@@ -9,6 +9,8 @@ import json
 import sys
 from pathlib import Path
 
+from ilcrot.cli._common import load_config, check_config, check_count, check_output_dir, check_output_file
+
 HELP = "error budget: what limits the method on the rig, source by source, both algorithms"
 
 
@@ -19,11 +21,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", metavar="DIR", default="ilcrot-budget", help="directory for budget.json and budget.png (default: ./ilcrot-budget)")
     parser.add_argument("--json", metavar="FILE", help="also write the budget JSON here ('-': stdout)")
     parser.add_argument("--workers", type=int, default=None, help="processes (default: the scenario's budget.workers)")
-    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.add_argument("--quiet", action="store_true", help="print nothing on stderr but errors")
 
 
 def _table(rows: list[dict[str, object]]) -> str:
-    head = f"{'source':<22} {'stage':<9} {'kinematic um':>24} {'dynamic q4 deg':>24}"
+    head = f"{'source':<22} {'stage':<9} {'kinematic µm':>24} {'dynamic q4 deg':>24}"
     lines = [head, f"{'':<32} {'paper':>11} {'ilcrot':>12} {'paper':>11} {'ilcrot':>12}"]
     for r in rows:
         il = r["ilcrot"]
@@ -44,12 +46,13 @@ def run(args: argparse.Namespace) -> int:
     from ilcrot.experiments.budget_figure import budget_bars
     from ilcrot.experiments.scenario import load_scenario, named_scenario
 
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers: expected an int >= 1, got {args.workers}")
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_count("--workers", args.workers, 1, 256)
+    check_config("--config", args.config)
+    check_output_file("--json", args.json)
+    out = check_output_dir("--out", args.out)
+    assert out is not None
     base = named_scenario(args.scenario or "paper")
-    scenario = load_scenario(args.config, base=base) if args.config else base
+    scenario = load_config(args.config, base) if args.config else base
     budget = run_budget(scenario, workers=args.workers, progress=None if args.quiet else sys.stderr)
     data = {"scenario": scenario.name, "budget": budget.as_json(), **budget.summary_json()}
     text = json.dumps(data, indent=1)

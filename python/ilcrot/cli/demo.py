@@ -7,6 +7,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from ilcrot.cli._common import load_config, check_config, check_output_dir, check_output_file
+
 HELP = "run the whole method on the simulation: figures, budget, trials, report.md/html and results.json"
 
 
@@ -19,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-budget", action="store_true", help="skip the error budget")
     parser.add_argument("--no-trials", action="store_true", help="skip the insertion trials")
     parser.add_argument("--readme", metavar="FILE", help="rewrite the results table of this README (between its results markers) from the run")
-    parser.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    parser.add_argument("--quiet", action="store_true", help="print nothing on stderr but errors")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -27,12 +29,18 @@ def run(args: argparse.Namespace) -> int:
     from ilcrot.experiments.demo import run_demo
     from ilcrot.experiments.scenario import load_scenario, named_scenario
 
+    check_config("--config", args.config)
+    check_output_dir("--out", args.out)
     if args.readme is not None:
         from ilcrot.experiments.readme import readme_block
 
-        readme_block(Path(args.readme).read_text(encoding="utf-8"))  # checked before the work starts
+        check_output_file("--readme", args.readme)
+        try:
+            readme_block(Path(args.readme).read_text(encoding="utf-8"))  # checked before the work starts
+        except (OSError, ValueError) as exc:
+            raise ValueError(f"--readme: {exc}") from None
     base = named_scenario(args.scenario or "paper")
-    scenario = load_scenario(args.config, base=base) if args.config else base
+    scenario = load_config(args.config, base) if args.config else base
     result = run_demo(scenario, args.out, progress=None if args.quiet else sys.stderr,
                       budget=not args.no_budget, trials=not args.no_trials)
     if not args.quiet:

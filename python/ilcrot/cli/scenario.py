@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+from ilcrot.cli._common import load_config, check_config, check_output_file
+
 HELP = "print the default scenario as commented TOML (edit it, then pass it to --config)"
 
 
@@ -14,6 +16,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scenario", choices=("paper", "ideal"), default=None, help="start from this named scenario (default: paper)")
     parser.add_argument("--sources", action="store_true", help="print the rig's sources table (markdown: every parameter, value and source) instead of TOML")
     parser.add_argument("--out", metavar="FILE", help="write to FILE instead of stdout")
+    parser.add_argument("--quiet", action="store_true", help="print nothing on stderr but errors")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -21,13 +24,16 @@ def run(args: argparse.Namespace) -> int:
     from ilcrot.experiments.scenario import load_scenario, named_scenario, scenario_toml
     from ilcrot.experiments.sources_table import sources_markdown
 
+    check_config("--config", args.config)
+    check_output_file("--out", args.out)
     base = named_scenario(args.scenario or "paper")
-    scenario = load_scenario(args.config, base=base) if args.config else base
+    scenario = load_config(args.config, base) if args.config else base
     text = sources_markdown(scenario) if args.sources else scenario_toml(scenario)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             fh.write(text)
-        print(f"ilcrot scenario: wrote {args.out}", file=sys.stderr)
+        if not args.quiet:
+            print(f"ilcrot scenario: wrote {args.out}", file=sys.stderr)
     else:
         sys.stdout.write(text)
     return 0

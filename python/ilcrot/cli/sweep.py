@@ -23,6 +23,19 @@ import time
 from pathlib import Path
 from typing import Any
 
+from ilcrot.cli._common import (
+    load_config,
+    MAX_DYNAMIC_ITERATIONS,
+    UsageError,
+    check_config,
+    check_count,
+    check_iterations,
+    check_output_dir,
+    check_output_file,
+    check_seed,
+    plural,
+)
+
 HELP = "Monte Carlo over scenario draws (robot errors, noise, servos): a table and a summary figure"
 
 
@@ -41,26 +54,36 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--dynamic-iterations", type=int, metavar="K", help="dynamic ILC updates (default: the scenario's)")
     parser.add_argument("--out", metavar="DIR", default="ilcrot-sweep", help="output directory (default: ./ilcrot-sweep)")
     parser.add_argument("--json", metavar="FILE", help="also write the summary statistics as JSON ('-': stdout)")
-    parser.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    parser.add_argument("--quiet", action="store_true", help="print nothing on stderr but errors")
     parser.add_argument("--study", choices=("method", "trials"), default="method",
                         help="what to sweep: the method's draws (default) or a trials study of --draws eyes")
 
 
 def _check(args: argparse.Namespace) -> None:
-    if args.draws < 1:
-        raise ValueError(f"--draws: expected a positive number of draws, got {args.draws}")
-    if args.seed0 < 0:
-        raise ValueError(f"--seed0: expected a non-negative seed, got {args.seed0}")
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers: expected a positive number of processes, got {args.workers}")
+    check_count("--draws", args.draws, 1, 1_000_000)
+    check_seed("--seed0", args.seed0)
+    check_count("--workers", args.workers, 1, 1024)
     if args.workers is not None and args.scheduler is not None:
-        raise ValueError("--workers: not used with --scheduler (the cluster's workers run the draws)")
+        raise UsageError("--workers: not used with --scheduler (the cluster's workers run the draws)")
     if not (math.isfinite(args.servo_spread) and 0.0 <= args.servo_spread < 1.0):
-        raise ValueError(f"--servo-spread: expected a fraction in [0, 1), got {args.servo_spread}")
-    for name in ("kinematic_iterations", "dynamic_iterations"):
-        v = getattr(args, name)
-        if v is not None and v < 0:
-            raise ValueError(f"--{name.replace('_', '-')}: expected a non-negative number of iterations, got {v}")
+        raise UsageError(f"--servo-spread: expected a fraction in [0, 1), got {args.servo_spread:g}")
+    check_iterations("--kinematic-iterations", args.kinematic_iterations)
+    check_iterations("--dynamic-iterations", args.dynamic_iterations, hi=MAX_DYNAMIC_ITERATIONS)
+    check_config("--config", args.config)
+    check_output_file("--json", args.json)
+    check_output_dir("--out", args.out)
+
+
+def _unconverged(rows: list[dict[str, Any]]) -> str:
+    """One line on the draws that did not converge, were stopped or were infeasible ("" if none)."""
+    what = {"kin_converged": "kinematic ILC unconverged", "kin_stopped": "stopped by the safety envelope",
+            "dyn_converged": "dynamic ILC uncertified", "dyn_feasible": "trajectory infeasible"}
+    parts = []
+    for key, label in what.items():
+        bad = [r for r in rows if key in r and (bool(r[key]) if key == "kin_stopped" else r[key] is False)]
+        if bad:
+            parts.append(f"{label} in {plural(len(bad), 'draw')}")
+    return "; ".join(parts) + f" of {len(rows)}" if parts else ""
 
 
 def _finite(value: Any) -> Any:
@@ -80,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     from ilcrot.experiments.sweep_task import draw, draw_scenario
 
     _check(args)
-    scenario = load_scenario(args.config) if args.config else default_scenario()
+    scenario = load_config(args.config) if args.config else default_scenario()
     if args.study == "trials":
         return _trials(args, scenario)
     task = functools.partial(
@@ -100,8 +123,12 @@ def run(args: argparse.Namespace) -> int:
     summary = sweep_summary(rows)
     summary["elapsed_s"] = elapsed
     where = f"on {args.scheduler}" if args.scheduler else f"with {args.workers or 'all'} local workers"
-    print(f"ilcrot sweep: {summary_text(summary)}", file=sys.stderr)
-    print(f"ilcrot sweep: {args.draws} draws {where} in {elapsed:.1f} s; wrote {table} and {figure}", file=sys.stderr)
+    if not args.quiet:
+        print(f"ilcrot sweep: {summary_text(summary)}", file=sys.stderr)
+        print(f"ilcrot sweep: {plural(args.draws, 'draw')} {where} in {elapsed:.1f} s; wrote {table} and {figure}", file=sys.stderr)
+    failed = _unconverged(rows)
+    if failed:
+        print(f"ilcrot sweep: {failed} (see {table})", file=sys.stderr)
     if args.json:
         text = json.dumps(_finite(summary), indent=2, allow_nan=False)
         if args.json == "-":
@@ -125,8 +152,9 @@ def _trials(args: argparse.Namespace, scenario: Any) -> int:
     summary["elapsed_s"] = time.perf_counter() - t0
     table = write_table(rows, out / "trials_sweep.csv")
     rates = ", ".join(f"{a['name']} {a['successes']}/{a['eyes']}" for a in summary["arms"])
-    print(f"ilcrot sweep: trials of {args.draws} eyes: {rates}; rotation vs straight Fisher p = {summary['fisher_p']:.3g}; "
-          f"{summary['elapsed_s']:.1f} s; wrote {table}", file=sys.stderr)
+    if not args.quiet:
+        print(f"ilcrot sweep: trials of {plural(args.draws, 'eye')}: {rates}; rotation vs straight Fisher p = {summary['fisher_p']:.3g}; "
+              f"{summary['elapsed_s']:.1f} s; wrote {table}", file=sys.stderr)
     if args.json:
         text = json.dumps(summary, indent=2, allow_nan=False)
         if args.json == "-":

@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
+from ilcrot.cli._common import load_config, check_output_dir, check_output_file
+
 HELP = "simulated insertion trials: the paper's Table I (rotation vs straight) from a needle-tissue model"
 
 
@@ -36,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--config", metavar="FILE", help="scenario TOML (see `ilcrot scenario`); default: built in")
     parser.add_argument("--no-map", action="store_true", help="skip the success map over roll amplitude x frequency")
     parser.add_argument("--no-sensitivity", action="store_true", help="skip the sensitivity study")
+    parser.add_argument("--quiet", action="store_true", help="print nothing on stderr but errors")
 
 
 def _int(flag: str, text: str | None, lo: int, hi: int | None = None) -> int | None:
@@ -72,43 +75,33 @@ def check(args: argparse.Namespace) -> dict[str, Any]:
         "roll_amplitude_deg": _float("--roll-amplitude-deg", args.roll_amplitude_deg, positive=False),
         "roll_frequency_hz": _float("--roll-frequency-hz", args.roll_frequency_hz, positive=True),
     }
-    if args.config is not None and not Path(args.config).is_file():
-        raise OSError(f"--config: no such file: {args.config}")
-    try:
-        scenario = load_scenario(args.config) if args.config else default_scenario()
-    except ValueError as exc:
-        raise ValueError(f"--config: {exc}") from exc
+    scenario = load_config(args.config) if args.config else default_scenario()
     amp = next(v for v in (opts["roll_amplitude_deg"], scenario.trials.roll_amplitude_deg, scenario.trajectory.roll_amplitude_deg)
                if v is not None)
     roll = scenario.kinematic.grid.roll_deg
     if 2.0 * amp > roll[-1] - roll[0] + 1e-9:
         raise ValueError(f"--roll-amplitude-deg: the roll 0..2A must fit the learned grid's {roll[-1] - roll[0]:g}°, "
                          f"so A <= {(roll[-1] - roll[0]) / 2:g}; got {amp:g}")
-    if args.json not in (None, "-") and not Path(args.json).resolve().parent.is_dir():
-        raise OSError(f"--json: the directory of {args.json} does not exist")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise OSError(f"--out: {out} exists and is not a directory")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise OSError(f"--out: cannot create {out}: {exc.strerror or exc}") from exc
+    check_output_file("--json", args.json)
+    out = check_output_dir("--out", args.out)
     return {**opts, "scenario": scenario, "out": out}
 
 
 def run(args: argparse.Namespace) -> int:
     """Check the options, run the trials, print the table, write the JSON and the figures."""
     opts = check(args)
+    from ilcrot._internal.progress import message
     from ilcrot.experiments.sweep_trials import learned_run
     from ilcrot.trials import run_trials
 
     sc = opts["scenario"]
-    print(f"ilcrot trials: kinematic ILC on the scenario's robot ({sc.oct.measure} measurement)", file=sys.stderr, flush=True)
-    run_ = learned_run(sc, progress=sys.stderr)
+    progress = None if args.quiet else sys.stderr
+    message(f"ilcrot trials: kinematic ILC on the scenario's robot ({sc.oct.measure} measurement)", quiet=args.quiet)
+    run_ = learned_run(sc, progress=progress)
     res = run_trials(
         sc, run_, eyes=opts["eyes"], seed=opts["seed"], roll_amplitude_deg=opts["roll_amplitude_deg"],
         roll_frequency_hz=opts["roll_frequency_hz"], with_map=not args.no_map, with_sensitivity=not args.no_sensitivity,
-        progress=sys.stderr,
+        progress=progress,
     )
     data = res.to_json()
     text = json.dumps(data, indent=1, allow_nan=False)
@@ -121,6 +114,6 @@ def run(args: argparse.Namespace) -> int:
     files = res.write_figures(opts["out"])
     md = opts["out"] / "trials.md"
     md.write_text("# Simulated insertion trials\n\n" + res.markdown(), encoding="utf-8")
-    print(f"ilcrot trials: wrote {len(files)} figures and {md.name} to {opts['out']} in {res.elapsed_s['total_s']:.0f} s",
-          file=sys.stderr)
+    message(f"ilcrot trials: wrote {len(files)} figures and {md.name} to {opts['out']} in {res.elapsed_s['total_s']:.0f} s",
+            quiet=args.quiet)
     return 0

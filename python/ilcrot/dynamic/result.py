@@ -1,4 +1,4 @@
-"""The result of a dynamic ILC run and its JSON (DESIGN.md's dynamic JSON)."""
+"""The result of a dynamic ILC run and its JSON (docs/DESIGN.md's dynamic JSON)."""
 
 from __future__ import annotations
 
@@ -84,7 +84,7 @@ def _segment_json(s: InfeasibleSegment) -> dict[str, Any]:
 
 
 def result_json(result: DynamicILCResult, problem: DynamicProblem, *, noise_floor: Array | None = None) -> dict[str, Any]:
-    """The DESIGN.md dynamic JSON of a run: ``{"joints": [{"name", "unit", "max_error": [...]},
+    """The docs/DESIGN.md dynamic JSON of a run: ``{"joints": [{"name", "unit", "max_error": [...]},
     ...], ...}``, index 0 before learning, ``k`` after ``k`` updates, in display units (deg for
     revolute joints, mm for prismatic ones); ``noise_floor`` (joint units, e.g. from
     :meth:`DynamicILC.noise_floor`) adds each joint's non-repeatable floor."""

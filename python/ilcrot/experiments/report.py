@@ -15,6 +15,7 @@ import html
 import json
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -130,6 +131,28 @@ def _html_blocks(text: str) -> list[str]:
     return out
 
 
+def _in_paper_order(
+    figures: Sequence[tuple[str, str | Path] | tuple[str, str | Path, str | None]],
+) -> list[tuple[str, Path, str | None]]:
+    """(title, path, caption) of every figure: ``fig<N>`` files by N first (the paper's order),
+    then the rest as given; a missing caption is looked up by file name."""
+    from ilcrot.experiments.figures import caption as default_caption
+
+    rows: list[tuple[str, Path, str | None]] = []
+    for entry in figures:
+        if not isinstance(entry, tuple) or len(entry) not in (2, 3):
+            raise TypeError(f"figures: expected (title, path) or (title, path, caption) tuples, got {entry!r}")
+        path = Path(entry[1])
+        given = entry[2] if len(entry) == 3 else None
+        rows.append((str(entry[0]), path, given if given is not None else default_caption(path)))
+
+    def key(item: tuple[int, tuple[str, Path, str | None]]) -> tuple[int, int]:
+        m = re.match(r"fig(\d+)", item[1][1].name)
+        return (0, int(m.group(1))) if m else (1, item[0])
+
+    return [row for _, row in sorted(enumerate(rows), key=key)]
+
+
 def write_json(path: str | Path, data: Mapping[str, Any]) -> Path:
     """Write ``data`` as indented JSON (keys in insertion order, NaN refused) atomically."""
     p = Path(path)
@@ -161,7 +184,7 @@ def write_report(
     title: str,
     comparisons: Sequence[Comparison],
     sections: Sequence[tuple[str, str]] = (),
-    figures: Sequence[tuple[str, str | Path]] = (),
+    figures: Sequence[tuple[str, str | Path] | tuple[str, str | Path, str | None]] = (),
 ) -> tuple[Path, Path]:
     """Write ``report.md`` and a self-contained ``report.html`` into ``out_dir``.
 
@@ -175,8 +198,11 @@ def write_report(
         (heading, markdown-free paragraph text) pairs shown after the table; lines starting
         with ``- `` become list items.
     figures
-        (caption, PNG path) pairs; the markdown links them relative to ``out_dir``, the HTML
-        embeds them.
+        (title, PNG path) or (title, PNG path, caption) entries; the caption is one sentence
+        saying what to see (default: :data:`ilcrot.experiments.figures.CAPTIONS` by file
+        name). They are shown in the paper's order: files named ``fig<N>...`` by N first, then
+        the others as given. The markdown links them relative to ``out_dir``, the HTML embeds
+        them.
 
     Returns
     -------
@@ -184,6 +210,7 @@ def write_report(
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    shown = _in_paper_order(figures)
     md: list[str] = [f"# {title}", ""]
     md += [f"| quantity | paper | {PAPER_ALGORITHM_COLUMN} | {ILCROT_COLUMN} | bar | |", "|---|---|---|---|---|---|"]
     for row in comparisons:
@@ -192,9 +219,9 @@ def write_report(
     md.append("")
     for heading, text in sections:
         md += [f"## {heading}", "", text.strip(), ""]
-    for caption, fig in figures:
+    for heading, fig, caption in shown:
         rel = os.path.relpath(Path(fig), out)
-        md += [f"### {caption}", "", f"![{caption}]({rel})", ""]
+        md += [f"### {heading}", "", f"![{heading}]({rel})", ""] + ([f"*{caption}*", ""] if caption else [])
     md_path = out / "report.md"
     atomic_write(md_path, "\n".join(md).encode("utf-8"))
 
@@ -206,7 +233,8 @@ def write_report(
         "<style>body{font-family:system-ui,sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}"
         "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 8px;text-align:left}"
         "th{background:#eee}.met{color:#1a7f37;font-weight:600}.not{color:#b42318;font-weight:600}"
-        "img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-weight:600}</style>",
+        "img{max-width:100%;border:1px solid #ddd}figure{margin:1.5em 0}figcaption{font-weight:600}"
+        ".caption{margin:.3em 0;color:#444}</style>",
         "</head><body>",
         f"<h1>{esc(title)}</h1>",
         f"<table><tr><th>quantity</th><th>paper</th><th>{esc(PAPER_ALGORITHM_COLUMN)}</th><th>{esc(ILCROT_COLUMN)}</th>"
@@ -222,11 +250,12 @@ def write_report(
     for heading, text in sections:
         parts.append(f"<h2>{esc(heading)}</h2>")
         parts += _html_blocks(text)
-    for caption, fig in figures:
+    for heading, fig, caption in shown:
         data = base64.b64encode(Path(fig).read_bytes()).decode("ascii")
+        note = f'<p class="caption">{esc(caption)}</p>' if caption else ""
         parts.append(
-            f'<figure><figcaption>{esc(caption)}</figcaption><img alt="{esc(caption)}" '
-            f'src="data:image/png;base64,{data}"></figure>'
+            f'<figure id="{esc(Path(fig).stem)}"><figcaption>{esc(heading)}</figcaption><img alt="{esc(heading)}" '
+            f'src="data:image/png;base64,{data}">{note}</figure>'
         )
     parts.append("</body></html>")
     html_path = out / "report.html"

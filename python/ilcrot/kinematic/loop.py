@@ -192,9 +192,9 @@ def progress_printer(stream: TextIO) -> Observer:
     def observe(ws: KinematicWorkspace, k: int) -> None:
         h = ws.h
         n_dec = sum(1 for d in h.decisions if d.iteration == k)
-        print(f"kinematic ILC: iteration {k}: rms {h.rms_um[-1]:8.2f} um, max {h.max_um[-1]:8.2f} um"
-              + (f" (true rms {h.true_rms_um[-1]:.2f} um)" if h.true_rms_um else "")
-              + (f"; {n_dec} safety decisions" if n_dec else ""), file=stream)
+        print(f"kinematic ILC: iteration {k}: rms {h.rms_um[-1]:8.2f} µm, max {h.max_um[-1]:8.2f} µm"
+              + (f" (true rms {h.true_rms_um[-1]:.2f} µm)" if h.true_rms_um else "")
+              + (f"; {n_dec} safety decision{'s' if n_dec != 1 else ''}" if n_dec else ""), file=stream)
 
     return observe
 

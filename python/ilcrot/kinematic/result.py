@@ -180,7 +180,7 @@ class KinematicRun:
         }
 
     def to_json(self, *, timing: bool = True) -> dict[str, Any]:
-        """The DESIGN.md kinematic JSON: ``{"rms_um": [...], "max_um": [...], ...}``.
+        """The docs/DESIGN.md kinematic JSON: ``{"rms_um": [...], "max_um": [...], ...}``.
 
         ``timing=False`` leaves out the wall time ``elapsed_s``, the one field that differs
         between runs of the same seed (and between a resumed and an uninterrupted run).

@@ -1,4 +1,4 @@
-"""Tip sensors: how the kinematic ILC measures the needle tip (DESIGN.md, "Hardware seam").
+"""Tip sensors: how the kinematic ILC measures the needle tip (docs/DESIGN.md, "Hardware seam").
 
 The loop only needs :class:`TipSensor`: ``measure(q) -> tip (3,) mm in the robot frame``.
 A lab implements it with its own robot, scanner, segmentation and registration; the

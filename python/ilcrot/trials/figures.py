@@ -22,6 +22,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
 
 from ilcrot.trials.model import MODES  # noqa: E402
 from ilcrot.trials.stats import wilson_interval  # noqa: E402
@@ -130,6 +131,14 @@ def tip_paths_figure(res: TrialsResult) -> Figure:
     return fig
 
 
+def _mark_paper(ax: Any, amplitudes_deg: list[float], frequencies_hz: list[float]) -> None:
+    """Outline the cell of the paper's roll, +/-100 deg (A = 100) at 1 Hz, when the map has it."""
+    if 100.0 in amplitudes_deg and 1.0 in frequencies_hz:
+        i, j = amplitudes_deg.index(100.0), frequencies_hz.index(1.0)
+        ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, fill=False, ec="k", lw=2, label="the paper's roll"))
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, -0.18), frameon=False)
+
+
 def map_figure(res: TrialsResult) -> Figure:
     """Success rate over amplitude x frequency for the three rotation arms."""
     m = res.success_map
@@ -148,6 +157,7 @@ def map_figure(res: TrialsResult) -> Figure:
         ax.set_xlabel("roll frequency [Hz]")
         ax.set_ylabel("roll amplitude A [deg] (roll 0..2A)")
         ax.set_title(f"{a} (straight: {100 * base:.0f} %)", fontsize=9)
+        _mark_paper(ax, list(m.amplitudes_deg), list(m.frequencies_hz))
     fig.colorbar(im, ax=axes[0].tolist(), label=f"success rate, {m.eyes} eyes")
     return fig
 

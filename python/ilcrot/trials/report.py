@@ -85,7 +85,7 @@ def verdict(res: TrialsResult) -> str:
 
 
 def result_json(res: TrialsResult) -> dict[str, Any]:
-    """The trials JSON: DESIGN.md's ``arms`` and ``fisher_p``, then the rest."""
+    """The trials JSON: docs/DESIGN.md's ``arms`` and ``fisher_p``, then the rest."""
     per_eye = [{"eye": i, **{a: res.outcomes.modes(a)[i] for a in res.arms}} for i in range(res.eyes.n)]
     out: dict[str, Any] = {
         "arms": [_arm_json(res, a) for a in res.arms],

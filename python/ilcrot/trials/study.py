@@ -108,7 +108,7 @@ class TrialsResult:
         return self.outcomes.successes("rotation") > self.outcomes.successes("straight") and self.fisher_p() < 0.05
 
     def to_json(self) -> dict[str, Any]:
-        """The trials JSON (DESIGN.md's fields first, then everything else)."""
+        """The trials JSON (docs/DESIGN.md's fields first, then everything else)."""
         from ilcrot.trials.report import result_json
 
         return result_json(self)
