@@ -11,7 +11,6 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-
 from ilcrot import cli
 from ilcrot.cli._common import plural, with_micro
 
@@ -234,5 +233,5 @@ def test_stderr_speaks_micrometres_and_counts_in_good_grammar(tmp_path: Path, ca
     assert with_micro("rms 12.5 um, max (3 um) [4] um; umbrella") == "rms 12.5 µm, max (3 µm) [4] µm; umbrella"
     assert cli.main(["kinematic", *SMALL, "--iterations", "1", "--json", str(tmp_path / "k.json")]) == 0
     err = capsys.readouterr().err
-    assert re.search(r"\b1 iteration$", err, re.M) and "1 iterations" not in err
+    assert re.search(r"\b1 iteration$", err, re.MULTILINE) and "1 iterations" not in err
     assert "µm" in err and not re.search(r"\d um\b", err), err

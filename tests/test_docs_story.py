@@ -6,11 +6,10 @@ from __future__ import annotations
 
 import argparse
 import re
-import tomllib
 from pathlib import Path
 
 import pytest
-
+import tomllib
 from ilcrot import cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,7 +52,7 @@ def test_design_md_names_every_command_and_every_flag_of_the_command_line() -> N
     text = (ROOT / "docs" / "DESIGN.md").read_text(encoding="utf-8")
     block = text.split("## Command line", 1)[1].split("```")[1]
     for name, sub in _subparsers().items():
-        line = re.search(rf"^ilcrot {name}\b.*?(?=^ilcrot |\Z)", block, re.S | re.M)
+        line = re.search(rf"^ilcrot {name}\b.*?(?=^ilcrot |\Z)", block, re.DOTALL | re.MULTILINE)
         assert line, f"docs/DESIGN.md: no line for `ilcrot {name}`"
         for action in sub._actions:
             for flag in action.option_strings:

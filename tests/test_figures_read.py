@@ -5,10 +5,9 @@ sentence of caption per figure of the report."""
 from __future__ import annotations
 
 import numpy as np
-from matplotlib.figure import Figure
-
 from ilcrot.experiments import figures
 from ilcrot.experiments.metrics import path_error, trajectory_error
+from matplotlib.figure import Figure
 
 
 def _labels(ax: object) -> list[str]:

@@ -16,10 +16,9 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import pytest  # noqa: E402
-
-from ilcrot.experiments.report import Comparison, write_report  # noqa: E402
+import matplotlib.pyplot as plt
+import pytest
+from ilcrot.experiments.report import Comparison, write_report
 
 _BROWSER = next((b for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b)), None)
 
@@ -56,7 +55,7 @@ def _render(page: Path, tmp_path: Path) -> list[dict[str, object]]:
          "--virtual-time-budget=10000", "--dump-dom", probe.as_uri()],
         capture_output=True, text=True, timeout=120, check=False,
     )
-    m = re.search(r'<pre id="probe">(.*?)</pre>', done.stdout, re.S)
+    m = re.search(r'<pre id="probe">(.*?)</pre>', done.stdout, re.DOTALL)
     assert m, f"no probe output; chromium said: {done.stderr[-2000:]}"
     return list(json.loads(m.group(1).replace("&quot;", '"').replace("&amp;", "&").replace("&lt;", "<").replace("&gt;", ">")))
 

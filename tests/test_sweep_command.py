@@ -62,7 +62,7 @@ def test_the_toml_and_the_dict_are_the_same_scenario(config: Path) -> None:
 def test_the_cli_writes_the_table_and_the_figure(tmp_path: Path, config: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out"
     code = main(["sweep", "--draws", "6", "--seed0", "3", "--config", str(config), "--workers", "2", "--out", str(out),
-                 "--quiet", "--json", "-"])
+                 "--json", "-"])
     assert code == 0
     rows = read_table(out / "sweep.csv")
     assert [int(r["seed"]) for r in rows] == [3, 4, 5, 6, 7, 8]

@@ -17,6 +17,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
 from ilcrot._core import __version__
 from ilcrot.cli._common import one_line_errors, with_micro
@@ -35,7 +36,7 @@ COMMANDS: dict[str, str] = {
 }
 
 
-def _load(name: str):  # noqa: ANN202 - returns a module
+def _load(name: str) -> ModuleType:
     return importlib.import_module(f"ilcrot.cli.{COMMANDS[name]}")
 
 

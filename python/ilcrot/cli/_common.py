@@ -14,7 +14,7 @@ import os
 import re
 import sys
 from pathlib import Path
-from typing import NoReturn
+from typing import Any, NoReturn
 
 __all__ = [
     "MAX_DYNAMIC_ITERATIONS",
@@ -172,13 +172,13 @@ def show_warning(message: Warning | str, *_: object, **__: object) -> None:
     print(f"warning: {with_micro(str(message))}", file=sys.stderr)
 
 
-def load_config(path: str, base: object = None) -> object:
+def load_config(path: str, base: Any = None) -> Any:
     """The scenario of ``--config FILE`` (on ``base``), its errors prefixed with the flag."""
     from ilcrot.experiments.scenario import load_scenario
 
     check_config("--config", path)
     try:
-        return load_scenario(path, base=base) if base is not None else load_scenario(path)  # type: ignore[arg-type]
+        return load_scenario(path, base=base) if base is not None else load_scenario(path)
     except ValueError as exc:
         raise UsageError(f"--config {path}: {exc}") from None
     except OSError as exc:

@@ -9,7 +9,13 @@ import json
 import sys
 from pathlib import Path
 
-from ilcrot.cli._common import load_config, check_config, check_count, check_output_dir, check_output_file
+from ilcrot.cli._common import (
+    check_config,
+    check_count,
+    check_output_dir,
+    check_output_file,
+    load_config,
+)
 
 HELP = "error budget: what limits the method on the rig, source by source, both algorithms"
 
@@ -44,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
     from ilcrot._internal.atomic import atomic_write
     from ilcrot.experiments.budget import run_budget
     from ilcrot.experiments.budget_figure import budget_bars
-    from ilcrot.experiments.scenario import load_scenario, named_scenario
+    from ilcrot.experiments.scenario import named_scenario
 
     check_count("--workers", args.workers, 1, 256)
     check_config("--config", args.config)

@@ -7,7 +7,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from ilcrot.cli._common import load_config, check_config, check_output_dir, check_output_file
+from ilcrot.cli._common import (
+    check_config,
+    check_output_dir,
+    check_output_file,
+    load_config,
+)
 
 HELP = "run the whole method on the simulation: figures, budget, trials, report.md/html and results.json"
 
@@ -27,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the demo and print where its outputs are."""
     from ilcrot.experiments.demo import run_demo
-    from ilcrot.experiments.scenario import load_scenario, named_scenario
+    from ilcrot.experiments.scenario import named_scenario
 
     check_config("--config", args.config)
     check_output_dir("--out", args.out)

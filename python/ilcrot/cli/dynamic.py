@@ -11,7 +11,18 @@ import math
 import sys
 from typing import Any
 
-from ilcrot.cli._common import load_config, MAX_DYNAMIC_ITERATIONS, UsageError, check_config, check_iterations, check_number, check_output_file, check_seed, plural, show_warning
+from ilcrot.cli._common import (
+    MAX_DYNAMIC_ITERATIONS,
+    UsageError,
+    check_config,
+    check_iterations,
+    check_number,
+    check_output_file,
+    check_seed,
+    load_config,
+    plural,
+    show_warning,
+)
 
 HELP = "dynamic ILC: make every joint track the fast trajectory (simulated servos)"
 
@@ -30,7 +41,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", choices=("phase_only", "norm_optimal"), default=None,
                         help="learning filter: the paper's phase-only inversion or norm-optimal "
                              "(default: the algorithm's own)")
-    parser.add_argument("--gain", type=float, default=None, help="learning gain in (0, 2] (default: the algorithm's own, 1)")
+    parser.add_argument("--gain", type=float, default=None, help="learning gain > 0 (default: the algorithm's own, 1)")
     parser.add_argument("--no-saturation-aware", action="store_true",
                         help="learn as the paper does, without projecting onto the limits")
     parser.add_argument("--roll-limit-deg", type=float, default=None, metavar="DEG",
@@ -43,7 +54,7 @@ def _check(args: argparse.Namespace) -> None:
     check_seed("--seed", args.seed)
     check_config("--config", args.config)
     check_iterations("--iterations", args.iterations, hi=MAX_DYNAMIC_ITERATIONS)
-    check_number("--gain", args.gain, positive=True, hi=2.0)
+    check_number("--gain", args.gain, positive=True)
     check_number("--roll-limit-deg", args.roll_limit_deg, positive=True, hi=360.0)
     check_output_file("--json", args.json)
 
@@ -56,7 +67,6 @@ def _setup(args: argparse.Namespace) -> tuple[Any, Any, Any, int]:
 
     if args.config is not None:
         from ilcrot.experiments.pipeline import build_servo
-        from ilcrot.experiments.scenario import load_scenario
 
         sc: Any = load_config(args.config)
         if args.seed is not None:

@@ -7,10 +7,10 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from typing import Any
 from pathlib import Path
 
 from ilcrot.cli._common import (
-    load_config,
     MAX_ITERATIONS,
     check_config,
     check_count,
@@ -18,6 +18,7 @@ from ilcrot.cli._common import (
     check_output_dir,
     check_output_file,
     check_seed,
+    load_config,
     plural,
 )
 
@@ -47,7 +48,7 @@ def _csv(rows: list[dict[str, object]]) -> str:
     return table_text([{k: (json.dumps(v) if isinstance(v, list) else "" if v is None else v) for k, v in r.items()} for r in rows])
 
 
-def _campaign(args: argparse.Namespace, grid: object, noise: float) -> list[dict[str, object]]:
+def _campaign(args: argparse.Namespace, grid: Any, noise: float) -> list[dict[str, object]]:
     """The runs in order, with progress and the time left on a terminal."""
     from ilcrot._internal.progress import Progress
     from ilcrot.experiments.fault_campaign import campaign_run
@@ -62,8 +63,8 @@ def _campaign(args: argparse.Namespace, grid: object, noise: float) -> list[dict
 
 def run(args: argparse.Namespace) -> int:
     """Run the campaign; 0 if every run passed, 1 otherwise."""
-    from ilcrot.experiments import fault_figures
     from ilcrot._internal.atomic import atomic_write
+    from ilcrot.experiments import fault_figures
     from ilcrot.experiments.fault_campaign import summarise
 
     check_count("--runs", args.runs, 1, 100000)
@@ -75,9 +76,8 @@ def run(args: argparse.Namespace) -> int:
     assert out is not None
     grid, noise = None, None
     if args.config is not None:
-        from ilcrot.experiments.scenario import load_scenario
 
-        sc: Any = load_config(args.config)
+        sc = load_config(args.config)
         grid, noise = sc.kinematic.grid, float(max(sc.oct.direct_noise_um))
         args.measure = args.measure or sc.oct.measure
         if args.iterations is None:

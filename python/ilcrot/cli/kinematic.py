@@ -19,7 +19,6 @@ from pathlib import Path
 from typing import Any
 
 from ilcrot.cli._common import (
-    load_config,
     MAX_ITERATIONS,
     UsageError,
     check_config,
@@ -29,6 +28,7 @@ from ilcrot.cli._common import (
     check_output_file,
     check_seed,
     check_state_dir,
+    load_config,
     plural,
     show_warning,
 )
@@ -52,7 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "stopping rule; the paper's stops after 4)")
     parser.add_argument("--measure", choices=("oct", "direct"), default=None,
                         help="simulated OCT scans (default) or the true tip plus noise")
-    parser.add_argument("--gain", type=float, default=None, help="learning gain alpha in (0, 2] (default: the algorithm's, 1)")
+    parser.add_argument("--gain", type=float, default=None, help="learning gain alpha > 0 (default: the algorithm's, 1)")
     parser.add_argument("--jacobian", choices=("central", "analytic"), default=None, help="nominal Jacobian (default: the algorithm's, central difference as the paper)")
     parser.add_argument("--learn-jacobian", action="store_true", help="learn the Jacobian from the measured tip motions (Broyden-type)")
     parser.add_argument("--averages", type=int, default=None, help="scans averaged per measurement, >= 1 (default: the algorithm's, 1)")
@@ -124,7 +124,7 @@ def _check(args: argparse.Namespace) -> None:
     check_config("--config", args.config)
     check_iterations("--iterations", args.iterations)
     check_count("--averages", args.averages, 1, 1000)
-    check_number("--gain", args.gain, positive=True, hi=2.0)
+    check_number("--gain", args.gain, positive=True)
     check_number("--noise-um", args.noise_um, lo=0.0, hi=1000.0)
     check_number("--error-scale", args.error_scale, lo=0.0, hi=100.0)
     check_number("--nominal-tip-distance-mm", args.nominal_tip_distance_mm, positive=True, hi=1000.0)
@@ -152,7 +152,6 @@ def _scenario(args: argparse.Namespace) -> Any:
         return None
     import dataclasses
 
-    from ilcrot.experiments.scenario import load_scenario
 
     sc: Any = load_config(args.config)
     if args.seed is not None:
@@ -291,8 +290,8 @@ def _execute(args: argparse.Namespace, ilc: Any, store: Any) -> Any:
             pass
     if saved is not None:
         ran = max(ws.rounds - 1 - saved, 0)
-        message(f"kinematic ILC: resumed after iteration {min(saved, ws.rounds - 1)}, ran {plural(ran, 'more iteration')}",
-                quiet=quiet)
+        message(f"kinematic ILC: resumed from {store.directory} after iteration {min(saved, ws.rounds - 1)}, "
+                f"ran {plural(ran, 'more iteration')}", quiet=quiet)
     return ws.result()
 
 
@@ -307,7 +306,12 @@ def _summary(args: argparse.Namespace, result: Any, out: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     """Run the loop; JSON to --json or stdout, progress on stderr."""
     from ilcrot._internal.progress import message
-    from ilcrot.kinematic.loop import ConvergenceWarning, KinematicILC, KinematicProblem, SafetyWarning
+    from ilcrot.kinematic.loop import (
+        ConvergenceWarning,
+        KinematicILC,
+        KinematicProblem,
+        SafetyWarning,
+    )
 
     _check(args)
     sc = _scenario(args)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ilcrot.cli._common import load_config, check_config, check_output_file
+from ilcrot.cli._common import check_config, check_output_file, load_config
 
 HELP = "print the default scenario as commented TOML (edit it, then pass it to --config)"
 
@@ -21,7 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Print (or write) the scenario."""
-    from ilcrot.experiments.scenario import load_scenario, named_scenario, scenario_toml
+    from ilcrot.experiments.scenario import named_scenario, scenario_toml
     from ilcrot.experiments.sources_table import sources_markdown
 
     check_config("--config", args.config)

@@ -24,7 +24,6 @@ from pathlib import Path
 from typing import Any
 
 from ilcrot.cli._common import (
-    load_config,
     MAX_DYNAMIC_ITERATIONS,
     UsageError,
     check_config,
@@ -33,6 +32,7 @@ from ilcrot.cli._common import (
     check_output_dir,
     check_output_file,
     check_seed,
+    load_config,
     plural,
 )
 
@@ -97,9 +97,13 @@ def _finite(value: Any) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Run the sweep, write the table and the figure, print the summary on stderr."""
-    from ilcrot.experiments.scenario import default_scenario, load_scenario
+    from ilcrot.experiments.scenario import default_scenario
     from ilcrot.experiments.sweep import run_sweep, write_table
-    from ilcrot.experiments.sweep_summary import summary_figure, summary_text, sweep_summary
+    from ilcrot.experiments.sweep_summary import (
+        summary_figure,
+        summary_text,
+        sweep_summary,
+    )
     from ilcrot.experiments.sweep_task import draw, draw_scenario
 
     _check(args)

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any, NoReturn
 
-from ilcrot.cli._common import load_config, check_output_dir, check_output_file
+from ilcrot.cli._common import check_output_dir, check_output_file, load_config
 
 HELP = "simulated insertion trials: the paper's Table I (rotation vs straight) from a needle-tissue model"
 
@@ -67,7 +67,7 @@ def _float(flag: str, text: str | None, *, positive: bool) -> float | None:
 
 def check(args: argparse.Namespace) -> dict[str, Any]:
     """Every option converted and checked, the scenario loaded; raises ValueError / OSError naming the flag."""
-    from ilcrot.experiments.scenario import default_scenario, load_scenario
+    from ilcrot.experiments.scenario import default_scenario
 
     opts: dict[str, Any] = {
         "eyes": _int("--eyes", args.eyes, 1, 100000),

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -74,7 +75,7 @@ def caption(name: str | Path) -> str | None:
     """The one-sentence caption of the figure file ``name`` (by its file name), or None."""
     return CAPTIONS.get(Path(name).name)
 
-_REPEAT_COLOURS = plt.get_cmap("tab10").colors
+_REPEAT_COLOURS = plt.get_cmap("tab10").colors  # type: ignore[attr-defined]
 
 
 def _save(fig: Figure, path: str | Path | None) -> Figure:
@@ -98,7 +99,7 @@ def _paths(name: str, paths: Sequence[ArrayLike]) -> list[np.ndarray]:
     return out
 
 
-def _path3d(ax, paths: list[np.ndarray], title: str, unit: str) -> None:  # noqa: ANN001
+def _path3d(ax: Any, paths: list[np.ndarray], title: str, unit: str) -> None:
     for i, p in enumerate(paths):
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=_REPEAT_COLOURS[i % 10], lw=1.2, label=f"run {i + 1}")
         ax.scatter(*p[0], color=_REPEAT_COLOURS[i % 10], s=12, marker="o")
@@ -446,7 +447,7 @@ def dynamic_joints(
     return _save(fig, path)
 
 
-def _joint_errors(ax, t: np.ndarray, errors: list[np.ndarray], numbers: list[int], cmap, labelled: bool) -> None:  # noqa: ANN001
+def _joint_errors(ax: Any, t: np.ndarray, errors: list[np.ndarray], numbers: list[int], cmap: Any, labelled: bool) -> None:
     """|error| of one joint per iteration on a log axis (exact zeros drawn at 1e-6 of the peak)."""
     peak = max(float(np.max(np.abs(e))) for e in errors) or 1.0
     last = len(errors) - 1
