@@ -235,3 +235,51 @@ def test_stderr_speaks_micrometres_and_counts_in_good_grammar(tmp_path: Path, ca
     err = capsys.readouterr().err
     assert re.search(r"\b1 iteration$", err, re.MULTILINE) and "1 iterations" not in err
     assert "µm" in err and not re.search(r"\d um\b", err), err
+
+
+class _Terminal:
+    """A text stream that says it is a terminal."""
+
+    def __init__(self) -> None:
+        self.text = ""
+
+    def write(self, s: str) -> int:
+        self.text += s
+        return len(s)
+
+    def flush(self) -> None:
+        pass
+
+    def isatty(self) -> bool:
+        return True
+
+
+def _row(seed: int) -> dict[str, int]:
+    return {"x": seed}
+
+
+def test_sweep_progress_goes_through_the_one_helper_quiet_off_a_terminal(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import sys
+
+    from ilcrot.experiments.sweep import run_sweep
+
+    assert [r["x"] for r in run_sweep(_row, [0, 1, 2], workers=1, progress=True)] == [0, 1, 2]
+    assert capsys.readouterr().err == ""  # stderr is a pipe here: nothing drawn
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    run_sweep(_row, [0, 1, 2], workers=1, progress=True)
+    assert "ilcrot sweep: 3/3 (100 %)" in term.text or "ilcrot sweep: 1/3" in term.text, term.text
+    term.text = ""
+    run_sweep(_row, [0, 1, 2], workers=1, progress=False)
+    assert term.text == ""
+
+
+def test_dynamic_progress_shows_the_time_left_on_a_terminal(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import sys
+
+    term = _Terminal()
+    monkeypatch.setattr(sys, "stderr", term)
+    assert cli.main(["dynamic", "--iterations", "2", "--json", str(tmp_path / "d.json")]) == 0
+    assert "dynamic ILC: 1/3" in term.text and "left" in term.text, term.text
+    assert "dynamic ILC: iteration 2: max error q1" in term.text and "deg" in term.text

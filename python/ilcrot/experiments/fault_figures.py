@@ -27,6 +27,10 @@ from ilcrot.kinematic.safety import ACTIONS  # noqa: E402
 __all__ = ["decisions", "examples", "recovery"]
 
 
+#: The paper's result over repeated runs: every run below 30 µm within 4-5 iterations.
+PAPER_BAR_UM = 30.0
+
+
 def _kinds(rows: list[dict[str, Any]]) -> list[str]:
     if not rows:
         raise ValueError("rows: expected at least one campaign row")
@@ -91,7 +95,7 @@ def decisions(rows: list[dict[str, Any]], path: str | Path | None = None) -> Fig
 
 def examples(rows: list[dict[str, Any]], path: str | Path | None = None) -> Figure:
     """Measured RMS per iteration of the median-ratio run of each kind (solid) beside its
-    clean twin (dashed)."""
+    clean twin (dashed), against the paper's < 30 µm after 4-5 iterations (dotted)."""
     kinds = _kinds(rows)
     cols = min(3, len(kinds))
     rws = int(np.ceil(len(kinds) / cols))
@@ -102,6 +106,7 @@ def examples(rows: list[dict[str, Any]], path: str | Path | None = None) -> Figu
         for series, style, label in ((r["clean_rms_um"], "--", "clean twin"), (r["faulty_rms_um"], "-", "with the fault")):
             y = np.array([np.nan if v is None else v for v in series], dtype=float)
             ax.plot(np.arange(len(y)), y, style, marker="o", ms=3, label=label)
+        ax.axhline(PAPER_BAR_UM, color="0.3", ls=":", lw=1, label=f"paper: < {PAPER_BAR_UM:g} µm")
         ax.set_yscale("log")
         ax.set_title(f"{kind} (run {r['index']}: {r['ratio']:.2f}x)", fontsize=10)
         ax.set_xlabel("iteration")

@@ -17,11 +17,13 @@ import math
 import multiprocessing
 import numbers
 import os
-import sys
+import signal
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
+
+from ilcrot._internal.progress import Progress
 
 __all__ = ["run_sweep", "table_text", "write_table", "read_table"]
 
@@ -34,12 +36,15 @@ def _check_row(seed: int, row: Any) -> Row:
     return {"seed": seed, **dict(row)}
 
 
-def _progress(done: int, total: int, enabled: bool) -> None:
-    if enabled:
-        width = 30
-        filled = int(width * done / max(total, 1))
-        end = "\n" if done == total else ""
-        print(f"\rsweep [{'#' * filled}{'.' * (width - filled)}] {done}/{total}", end=end, file=sys.stderr, flush=True)
+def ignore_sigint() -> None:
+    """A worker's initializer: Ctrl-C is the parent's to handle (one line, exit 130), not every
+    worker's to answer with a traceback."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _progress(bar: Progress, done: int) -> None:
+    """The shared progress line (drawn on a terminal only), with the time left."""
+    bar.update(done - bar.done)
 
 
 def run_sweep(
@@ -82,6 +87,14 @@ def run_sweep(
     if workers is not None and workers < 1:
         raise ValueError(f"workers: expected a positive integer, got {workers}")
     results: dict[int, Row] = {}
+    with Progress("ilcrot sweep", len(seeds), quiet=not progress) as bar:
+        _run(task, seeds, workers, scheduler, results, bar)
+    return [results[s] for s in sorted(seeds)]
+
+
+def _run(task: Callable[[int], Mapping[str, Any]], seeds: list[int], workers: int | None, scheduler: str | None,
+         results: dict[int, Row], bar: Progress) -> None:
+    """Fill ``results`` (seed -> row) on the scheduler, in this process, or in a local pool."""
     if scheduler is not None:
         try:
             from distributed import Client, as_completed as dask_completed
@@ -93,22 +106,22 @@ def run_sweep(
             for future in dask_completed(futures):
                 s = seed_of[future.key]
                 results[s] = _check_row(s, future.result())
-                _progress(len(results), len(seeds), progress)
+                _progress(bar, len(results))
     elif (workers or os.cpu_count() or 1) == 1:
         for s in seeds:
             results[s] = _check_row(s, task(s))
-            _progress(len(results), len(seeds), progress)
+            _progress(bar, len(results))
     else:
         # "spawn", not fork: a forked child inherits the parent's rayon and BLAS thread pools
         # without their threads, and deadlocks on its first parallel call.
         context = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=context) as pool:
+        with ProcessPoolExecutor(max_workers=workers or os.cpu_count(), mp_context=context,
+                                 initializer=ignore_sigint) as pool:
             pending = {pool.submit(task, s): s for s in seeds}
             for future in as_completed(pending):
                 s = pending[future]
                 results[s] = _check_row(s, future.result())
-                _progress(len(results), len(seeds), progress)
-    return [results[s] for s in sorted(seeds)]
+                _progress(bar, len(results))
 
 
 def _columns(rows: Sequence[Row]) -> list[str]:

@@ -77,7 +77,7 @@ def summary_text(summary: Mapping[str, Any]) -> str:
     q4, q1, d = s["dyn_q4_final"], s["dyn_q1_final"], s["dyn_iterations_to_paper"]
     return "\n".join(
         [
-            f"{s['draws']} draws",
+            f"{s['draws']} draw{'s' if s['draws'] != 1 else ''}",
             f"kinematic: start peak median {s['kin_start_peak_um']['median']:.0f} µm; final RMS median "
             f"{k['median']:.1f} µm, p95 {k['p95']:.1f} µm, max {k['max']:.1f} µm; "
             f"≤ 25 µm in {100 * it['reached']:.0f} % of draws (median {it['median']:g} iterations)",
@@ -124,7 +124,7 @@ def summary_figure(rows: Sequence[Mapping[str, Any]], path: str | Path | None = 
     ax.set_xlabel("tip error over the roll grid [µm]")
     ax.set_ylabel("fraction of draws")
     ax.set_title("kinematic ILC: tip error before and after", fontsize=10)
-    ax.legend(fontsize=7, loc="upper center")
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)  # off the curves
     _iterations_bar(axes[0, 1], _column(rows, "kin_iterations_to_25um"), "kinematic ILC: iterations to RMS ≤ 25 µm", "C0")
     ax = axes[1, 0]
     for j, colour in zip(("q1", "q2", "q4"), ("C0", "C1", "C3")):
@@ -136,10 +136,10 @@ def summary_figure(rows: Sequence[Mapping[str, Any]], path: str | Path | None = 
     ax.set_xlabel("max tracking error [deg]")
     ax.set_ylabel("fraction of draws")
     ax.set_title("dynamic ILC: max joint error before and after", fontsize=10)
-    ax.legend(fontsize=7, loc="center", bbox_to_anchor=(0.72, 0.5))
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)  # off the curves
     _iterations_bar(axes[1, 1], _column(rows, "dyn_iterations_to_paper"),
                     "dynamic ILC: iterations to q4 ≤ 1°, q1, q2 ≤ 0.1°", "C3")
-    fig.suptitle(f"ilcrot sweep: {len(rows)} draws (robot errors, noise, servos)", fontsize=11)
+    fig.suptitle(f"ilcrot sweep: {len(rows)} draw{'s' if len(rows) != 1 else ''} (robot errors, noise, servos)", fontsize=11)
     if path is not None:
         fig.savefig(path, dpi=130)
         plt.close(fig)
