@@ -80,6 +80,8 @@ MISTAKES = [
     (["trials", "--json", NO_DIR], "--json"),
     (["scenario", "--config", "/nonexistent.toml"], "--config"),
     (["nocommand"], "nocommand"),
+    (["--bogus"], "--bogus"),
+    (["trials", "--bogus", "1"], "ilcrot trials: error: unrecognized arguments: --bogus 1"),
 ]
 
 

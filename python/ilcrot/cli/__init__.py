@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from collections.abc import Sequence
 from types import ModuleType
@@ -60,9 +61,16 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the process exit status."""
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
     if args.command is None:
-        parser.print_help(sys.stderr)
+        if extra:
+            print(f"ilcrot: error: unrecognized arguments: {' '.join(extra)} (see ilcrot --help)", file=sys.stderr)
+        else:
+            parser.print_help(sys.stderr)
+        return 2
+    if extra:  # said by the command they were given to, on one line
+        print(f"ilcrot {args.command}: error: unrecognized arguments: {' '.join(extra)} (see ilcrot {args.command} --help)",
+              file=sys.stderr)
         return 2
     module = _load(args.command)
     try:
@@ -72,10 +80,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt:
         hook = getattr(module, "interrupted", None)
-        said = hook(args, list(sys.argv[1:] if argv is None else argv)) if hook is not None else "nothing was saved"
+        said = hook(args, list(sys.argv[1:] if argv is None else argv)) if hook is not None else _unsaved(args)
         lead = "\n" if sys.stderr.isatty() else ""  # past the terminal's echoed ^C
         print(f"{lead}ilcrot {args.command}: interrupted; {said}", file=sys.stderr)
         return 130
+
+
+def _unsaved(args: argparse.Namespace) -> str:
+    """What an interrupted command without saved state leaves behind."""
+    out = getattr(args, "out", None)
+    if isinstance(out, str) and os.path.isdir(out) and os.listdir(out):
+        return f"nothing was saved to resume from; {out} holds the files written so far, incomplete (run the command again)"
+    return "nothing was saved (run the command again)"
 
 
 def _one_line(exc: BaseException) -> str:
