@@ -64,9 +64,9 @@ def test_fig6_marks_surface_axis_and_tip_and_says_why_they_differ() -> None:
     tip = top[-1] + np.array([0.0, 0.0, 20.0])  # one radius below the wall
     fig = figures.tool_in_volume(vol, (8, 8, 4), top, tip, axis, 20.0, true_tip_um=tip)
     labels = _labels(fig.axes[0])
-    for mark in ("visible surface (first echo)", "fitted axis", "extracted tip", "true tip"):
-        assert mark in labels, labels
-    note = " ".join(t.get_text() for t in fig.texts)
+    for mark in ("visible surface", "fitted axis", "extracted tip", "true tip"):
+        assert any(lb.startswith(mark) for lb in labels), labels
+    note = " ".join(t.get_text() for t in fig.texts).replace("\n", " ")
     assert "Why they differ" in note and "20 µm deeper" in note and "one radius (20 µm)" in note, note
     assert not any(c.get_label() == "tool points" for c in fig.axes[0].collections)  # no dots over the echo
 

@@ -20,6 +20,7 @@ function                  what it shows                                         
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -266,19 +267,22 @@ def tool_in_volume(
     along = (pts - tip) @ u
     length = float(-np.min(along)) if len(pts) else 1.0
     surface = _visible_surface(pts, j * vox[1], vox)
-    if surface.size:
-        ax_b.plot(surface[:, 0], surface[:, 1], color="c", lw=1.2, label="visible surface (first echo)")
+    if surface.size:  # drawn 3 voxels above the echo, so the echo itself stays visible
+        ax_b.plot(surface[:, 0], surface[:, 1] - 3 * vox[2], color="c", lw=0.9, ls=":",
+                  label="visible surface (first echo, line just above it)")
     shaft = np.stack([tip - length * u, tip])
     ax_b.plot(shaft[:, 0], shaft[:, 2], color="C1", ls="--", lw=1.4, label="fitted axis")
     ax_b.plot(tip[0], tip[2], "x", color="C3", ms=10, mew=2, label="extracted tip")
     if true_tip_um is not None:
         tt = np.asarray(true_tip_um, dtype=float)
         ax_b.plot(tt[0], tt[2], "+", color="C2", ms=12, mew=1.5, label="true tip")
+    ax_b.set_xlim(extent[0], extent[1])
+    ax_b.set_ylim(extent[2], extent[3])
     ax_b.set_xlabel("x [µm]")
     ax_b.set_ylabel("depth z [µm]")
     ax_b.set_title(f"B-scan through the tip (y = {j * vox[1]:.0f} µm)")
-    ax_b.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=4, frameon=False)
-    fig.text(0.01, 0.01, _why_deeper(surface, tip, radius_um), fontsize=8, ha="left", va="bottom")
+    ax_b.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=2, frameon=False)
+    fig.text(0.01, 0.01, textwrap.fill(_why_deeper(surface, tip, radius_um), 150), fontsize=8, ha="left", va="bottom")
 
     ax3 = fig.add_subplot(1, 2, 2, projection="3d")
     rng = np.random.default_rng(0)
@@ -303,7 +307,7 @@ def tool_in_volume(
     ax3.tick_params(labelsize=7)
     ax3.set_title("Point cloud, fitted cylinder and tip")
     ax3.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=3, frameon=False)
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
     return _save(fig, path)
 
 
@@ -349,11 +353,12 @@ def fast_trajectory(
     a = np.asarray(actual_um, dtype=float)
     fig = plt.figure(figsize=(13, 4.6))
     ax3 = fig.add_subplot(1, 2, 1, projection="3d")
-    ax3.plot(d[:, 0], d[:, 1], d[:, 2], color="C2", lw=1.5, label="desired tip (learned table)")
     ax3.plot(a[:, 0], a[:, 1], a[:, 2], color="C3", lw=0.8, label="tip before the dynamic ILC")
     if after is not None:
         b = np.asarray(after[0], dtype=float)
-        ax3.plot(b[:, 0], b[:, 1], b[:, 2], color="C0", lw=0.8, label="tip after the dynamic ILC")
+        ax3.plot(b[:, 0], b[:, 1], b[:, 2], color="C0", lw=2.0, label="tip after the dynamic ILC")
+    # the desired path last and dashed, so the run that follows it does not hide it
+    ax3.plot(d[:, 0], d[:, 1], d[:, 2], color="k", lw=0.9, ls="--", label="desired tip (learned table)")
     ax3.set_xlabel("x [µm]", fontsize=8)
     ax3.set_ylabel("y [µm]", fontsize=8)
     ax3.set_zlabel("z [µm]", fontsize=8)
@@ -361,17 +366,20 @@ def fast_trajectory(
     ax3.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.02), ncol=2, frameon=False)
     ax3.set_title("Tip path, relative to the target tip")
     ax = fig.add_subplot(1, 2, 2)
-    floor = 1e-3  # a log axis needs positive values: errors below 1 nm are drawn at 1 nm
-    ax.plot(t, np.maximum(np.asarray(trajectory_error_um, dtype=float), floor), color="C3", lw=0.8, label="trajectory error, before")
-    ax.plot(t, np.maximum(np.asarray(path_error_um, dtype=float), floor), color="C1", lw=0.8, label="path error, before")
+    # Envelopes (the max over windows of 1/400 of the run), trajectory error solid and path
+    # error dashed: drawn sample by sample, the noise fills the decades below and each pair
+    # hides one of its curves behind the other.
+    series = [(trajectory_error_um, "C3", "-", "trajectory error, before"), (path_error_um, "C1", "--", "path error, before")]
     if after is not None:
-        ax.plot(t, np.maximum(np.asarray(after[1], dtype=float), floor), color="C0", lw=0.8, label="trajectory error, after")
-        ax.plot(t, np.maximum(np.asarray(after[2], dtype=float), floor), color="C9", lw=0.8, label="path error, after")
+        series += [(after[1], "C0", "-", "trajectory error, after"), (after[2], "C9", "--", "path error, after")]
+    for values, colour, style, name in series:
+        tc, env = _envelope(t, np.asarray(values, dtype=float))
+        ax.plot(tc, np.maximum(env, 1e-3), color=colour, ls=style, lw=1.1, label=name)  # 1 nm floor for the log axis
     if paper_um is not None:
         ax.axhline(paper_um, color="0.3", ls="--", lw=1, label=f"paper: ≈ {paper_um:g} µm")
     ax.set_yscale("log")
     ax.set_xlabel("time [s]")
-    ax.set_ylabel("tip error [µm]")
+    ax.set_ylabel("tip error envelope [µm]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=3, frameon=False)
     ax.set_title("Errors of the fast trajectory before and after the dynamic ILC")
@@ -431,7 +439,7 @@ def dynamic_joints(
         err0 = float(np.max(np.abs(outs[0][j] - r[j])))
         errk = float(np.max(np.abs(outs[last][j] - r[j])))
         ax_r.set_title(f"{names[j]} |error|: max {err0:.3g} → {errk:.3g} {units[j]}", fontsize=9)
-        ax_r.set_ylabel(f"|error| [{units[j]}]")
+        ax_r.set_ylabel(f"|error| envelope [{units[j]}]")
         marks = [h for h in ax_r.get_lines() if str(h.get_label()).startswith("paper")]
         if marks:  # beside the panel, off the data
             ax_r.legend(handles=marks, fontsize=6, loc="upper left", bbox_to_anchor=(1.0, 1.0), frameon=False)
@@ -447,12 +455,22 @@ def dynamic_joints(
     return _save(fig, path)
 
 
+def _envelope(t: np.ndarray, values: np.ndarray, windows: int = 400) -> tuple[np.ndarray, np.ndarray]:
+    """(window centres, max of |values| in each window): ``windows`` windows over the run."""
+    w = max(1, t.size // windows)
+    n = (t.size // w) * w
+    return t[:n].reshape(-1, w).mean(axis=1), np.abs(values[:n]).reshape(-1, w).max(axis=1)
+
+
 def _joint_errors(ax: Any, t: np.ndarray, errors: list[np.ndarray], numbers: list[int], cmap: Any, labelled: bool) -> None:
-    """|error| of one joint per iteration on a log axis (exact zeros drawn at 1e-6 of the peak)."""
+    """|error| of one joint per iteration on a log axis, as its envelope (the max over windows
+    of 1/400 of the run: sample noise would otherwise fill the decades below it); exact zeros
+    are drawn at 1e-5 of the peak."""
     peak = max(float(np.max(np.abs(e))) for e in errors) or 1.0
     last = len(errors) - 1
     for k, e in enumerate(errors):
-        ax.plot(t, np.maximum(np.abs(e), 1e-6 * peak), color=cmap(k / max(last, 1)), lw=0.9,
+        centres, env = _envelope(t, e)
+        ax.plot(centres, np.maximum(env, 1e-5 * peak), color=cmap(k / max(last, 1)), lw=1.0,
                 label=f"iteration {numbers[k]}" if labelled else None)
     ax.set_yscale("log")
     ax.grid(True, which="both", alpha=0.3)
