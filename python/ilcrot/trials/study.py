@@ -17,6 +17,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
+from ilcrot._internal.progress import Progress
 from ilcrot.kinematic.loop import KinematicRun
 from ilcrot.trials.config import TrialsScenario
 from ilcrot.trials.eyes import EYE_COLUMNS, Eyes, draw_eyes
@@ -156,19 +157,20 @@ def success_map(rig: Rig, run: KinematicRun, eyes: Eyes, procedure: Procedure, *
     rot_arms = [a for a in ARMS if a != "straight"]
     rates: dict[str, list[list[float]]] = {a: [] for a in ARMS}
     base = _rates(simulate(eyes, straight, procedure))["straight"]
-    for amp in amplitudes_deg:
-        rows: dict[str, list[float]] = {a: [] for a in ARMS}
-        for f in frequencies_hz:
-            paths = arm_paths(rig, run, amplitude_deg=float(amp), frequency_hz=float(f), step_s=step_s, cutoff_hz=cutoff_hz,
-                              arms=rot_arms, straight=straight_joints)
-            r = _rates(simulate(eyes, paths, procedure))
-            for a in rot_arms:
-                rows[a].append(r[a])
-            rows["straight"].append(base)
-            if progress is not None:
-                print(f"ilcrot trials: map A = {amp:g} deg, f = {f:g} Hz: rotation {r['rotation']:.2f}", file=progress, flush=True)
-        for a in ARMS:
-            rates[a].append(rows[a])
+    cells = len(amplitudes_deg) * len(frequencies_hz)
+    with Progress("ilcrot trials: success map", cells, quiet=progress is None, stream=progress) as bar:
+        for amp in amplitudes_deg:
+            rows: dict[str, list[float]] = {a: [] for a in ARMS}
+            for f in frequencies_hz:
+                paths = arm_paths(rig, run, amplitude_deg=float(amp), frequency_hz=float(f), step_s=step_s,
+                                  cutoff_hz=cutoff_hz, arms=rot_arms, straight=straight_joints)
+                r = _rates(simulate(eyes, paths, procedure))
+                for a in rot_arms:
+                    rows[a].append(r[a])
+                rows["straight"].append(base)
+                bar.update(1, f"A = {amp:g} deg, f = {f:g} Hz: rotation {r['rotation']:.2f}")
+            for a in ARMS:
+                rates[a].append(rows[a])
     return SuccessMap(tuple(map(float, amplitudes_deg)), tuple(map(float, frequencies_hz)), eyes.n, rates)
 
 
