@@ -75,7 +75,7 @@ def test_the_paper_rig_repeats_at_one_pose_within_the_published_range() -> None:
     # 30 scans without moving: OCT tip localisation is repeatable to 7-25 µm in the
     # literature; the rig must land 2-15 µm on its worst axis, no axis above 15 µm.
     std = _repeatability(OctScanner(), seed=0)
-    # achieved: [3.5, 3.2, 2.2] µm (seeds 1-2: worst axis 3.3-3.5 µm)
+    # achieved: [6.1, 6.8, 2.3] µm (seeds 1-2: worst axis 7.1-7.6 µm)
     assert 2.0 <= std.max() <= 15.0 and (std <= 15.0).all(), std
 
 

@@ -66,6 +66,6 @@ def test_scenario_command_prints_valid_toml_and_rejects_bad_files(tmp_path: Path
     out = subprocess.run([sys.executable, "-m", "ilcrot", "scenario"], capture_output=True, text=True, check=True)
     assert scenario_from_dict(tomllib.loads(out.stdout)) == Scenario()
     bad = tmp_path / "bad.toml"
-    bad.write_text("[oct]\nradius_um = -5.0\n")
+    bad.write_text("[oct.tool]\ntip_radius_um = -5.0\n")
     res = subprocess.run([sys.executable, "-m", "ilcrot", "scenario", "--config", str(bad)], capture_output=True, text=True)
-    assert res.returncode == 2 and "oct.radius_um: expected a value > 0" in res.stderr
+    assert res.returncode == 2 and "oct.tool.tip_radius_um: expected a value >= 5" in res.stderr

@@ -138,22 +138,25 @@ def _fig5(runs: _Runs, path: Path) -> dict[str, Any]:
 
 
 def _fig6(runs: _Runs, path: Path) -> dict[str, Any]:
-    """Fig. 6: a volume of the tool at a learned pose, and what the extraction found in it."""
-    sc, run = runs.sc, runs.ilcrot.run
+    """Fig. 6: one volume of the rig's scanner (its beam, the paper's cannula, its artefacts)
+    with the tool at a learned pose, and what the extraction found in it. The volume's depth
+    is optical; the figure and the errors are in geometric µm (depth / the medium's index)."""
+    sc, run = runs.sc.effective(), runs.ilcrot.run
     truth, _, _ = robots(sc)
-    pose = truth.pose(run.q[-1][0][len(sc.kinematic.grid.roll_deg) // 2])
+    pose = np.asarray(truth.pose(run.q[-1][0][len(sc.kinematic.grid.roll_deg) // 2]))
     seed = int(np.random.default_rng([sc.seed, 0xF16]).integers(2**31))
-    axis = default_oct_from_robot()[:3, :3] @ pose[:3, 2]  # the needle axis in the scanner's frame
-    shape, voxel = (128, 128, 256), (8.0, 8.0, 4.0)
-    centre = 0.5 * np.asarray(voxel) * (np.asarray(shape) - 1)
-    tip_in_field = centre + np.array([0.25, 0.0, -0.1]) * np.asarray(voxel) * np.asarray(shape)
-    scan = oct_.simulate_volume(tip_in_field, axis / np.linalg.norm(axis), radius_um=sc.oct.radius_um, shape=shape,
-                                voxel_um=voxel, seed=seed)
-    found = oct_.extract_tip(scan.volume, scan.voxel_um)
-    figures.tool_in_volume(scan.volume, scan.voxel_um, _tool_points(scan.volume, scan.voxel_um, found),
+    scanner = sc.oct.scanner()
+    rotation = default_oct_from_robot()[:3, :3] @ pose[:3, :3]  # the tool frame in the scanner's
+    field_um = scanner.field_um()
+    tip_in_field = (0.5 + np.array([0.15, 0.0, 0.1])) * field_um
+    scan = scanner.render(rotation, tip_in_field, np.zeros(3), scanner.voxel_um, seed)
+    found = scanner.extract(scan.volume, scan.voxel_um)
+    voxel_geo = np.asarray(scan.voxel_um, dtype=np.float64) / np.array([1.0, 1.0, scanner.beam.medium_index])
+    figures.tool_in_volume(scan.volume, voxel_geo, _tool_points(scan.volume, voxel_geo, found),
                            found.tip_um, found.axis, found.radius_um, true_tip_um=scan.tip_um, path=path)
     return {"tip_error_um": float(np.linalg.norm(np.asarray(found.tip_um) - scan.tip_um)),
-            "radius_um": float(found.radius_um), "n_points": int(found.n_points), "residual_um": float(found.residual_um)}
+            "radius_um": float(found.radius_um), "n_points": int(found.n_points), "residual_um": float(found.residual_um),
+            "shape": list(scanner.shape), "voxel_um": [float(v) for v in scanner.voxel_um]}
 
 
 def _fast(runs: _Runs) -> dict[str, Any]:

@@ -97,7 +97,7 @@ def build_sensor(sc: Scenario, truth: Robot, nominal: Robot, home: NDArray[np.fl
                                    transmission=rig.transmission, drift=rig.drift, timing=rig.timing)
         return sensor, None
     sensor = SimulatedOct(
-        truth, nominal, seed=eff.seed, shape=eff.oct.shape, voxel_um=eff.oct.voxel_um, radius_um=eff.oct.radius_um,
+        truth, nominal, seed=eff.seed, scanner=eff.oct.scanner(),
         registration_error_deg=SETUP_REGISTRATION_ERROR_DEG, registration_error_um=SETUP_REGISTRATION_ERROR_UM,
         transmission=rig.transmission, drift=rig.drift, timing=rig.timing,
     )

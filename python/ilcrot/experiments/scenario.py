@@ -28,6 +28,7 @@ from ilcrot.kinematic.loop import KinematicAlgorithm, KinematicGrid
 from ilcrot.kinematic.safety import SafetyEnvelope
 from ilcrot.robot import IRISS_TIP_DISTANCE_MM, IrissErrors, Robot
 from ilcrot.sim.drift import OctDrift, RigTiming
+from ilcrot.sim.scanner import ArtefactParams, BeamParams, OctScanner, ToolParams
 from ilcrot.sim.servo import ServoParams, iriss_servos
 from ilcrot.sim.transmission import Transmission
 from ilcrot.trials.config import TrialsScenario
@@ -96,7 +97,9 @@ class OctScenario:
     measure: Literal["oct", "direct"] = param("oct", doc="tip measurement: simulated OCT scans, or the true tip plus noise")
     shape: tuple[int, int, int] = param((96, 96, 160), doc="voxels per scan (x, y, z)", min=16)
     voxel_um: tuple[float, float, float] = param((10.0, 10.0, 9.2), doc="voxel size (depth optical: the Telesto II 1060LR's 9.2 µm pitch)", unit="µm", min=0.0, min_exclusive=True)
-    radius_um: float = param(50.0, doc="radius of the tool's tip (the paper's polyimide cannula, ~100 µm OD)", unit="µm", min=0.0, min_exclusive=True)
+    beam: BeamParams = param(BeamParams(), doc="the scanner's beam: point spread, refraction, galvo fan")
+    tool: ToolParams = param(ToolParams(), doc="the tool the scanner images: the paper's cannula on a 25 G shaft")
+    artefacts: ArtefactParams = param(ArtefactParams(), doc="what the scanner adds to every volume: DC line, mirror, streaks, motion, 8 bit")
     registration_points: int = param(8, doc="commanded tip positions used to register the OCT to the robot", min=4)
     registration_spread_mm: float = param(0.25, doc="spread of the registration positions around home", unit="mm", min=0.0, min_exclusive=True)
     direct_noise_um: tuple[float, float, float] = param(
@@ -104,6 +107,15 @@ class OctScenario:
         source="estimate: needle-tip localisation in OCT of 7-25 um (Zhou 2018/2023, Dehghani 2023, Wu 2025); "
                "per-scan noise 5-10 um lateral, 3-5 um axial",
     )
+
+    @property
+    def radius_um(self) -> float:
+        """Radius of the tool's tip (µm): ``tool.tip_radius_um``."""
+        return float(self.tool.tip_radius_um)
+
+    def scanner(self) -> OctScanner:
+        """The rig's scanner: this sampling, beam, tool and artefacts."""
+        return OctScanner(shape=self.shape, voxel_um=self.voxel_um, beam=self.beam, tool=self.tool, artefacts=self.artefacts)
 
 
 @dataclass(frozen=True)

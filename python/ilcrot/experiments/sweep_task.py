@@ -148,8 +148,7 @@ def draw(
         home = np.asarray(KinematicProblem(nominal, DirectSensor(truth)).home)
         if measure == "oct":
             sensor: Any = SimulatedOct(
-                truth, nominal, seed=sc.seed, shape=sc.oct.shape, voxel_um=sc.oct.voxel_um,
-                radius_um=sc.oct.radius_um, registration_error_deg=1.0, registration_error_um=200.0,
+                truth, nominal, seed=sc.seed, scanner=sc.effective().oct.scanner(), registration_error_deg=1.0, registration_error_um=200.0,
             )
             register_scanner(sensor, nominal, home, sc)
         else:

@@ -166,8 +166,9 @@ class ArtefactParams(ErrorSources):
         "noise of 3-5 µm axial, 5-10 µm lateral is what OCT tip localisation shows (Zhou 2018/2023)",
     )  # fmt: skip
     lateral_jitter_um: float = param(
-        3.0, doc="standard deviation of each B-scan's lateral motion, per axis", unit="µm", min=0.0, max=100.0,
-        source="estimate: as the axial motion",
+        7.0, doc="standard deviation of each B-scan's lateral motion, per axis", unit="µm", min=0.0, max=100.0,
+        source="estimate: the middle of the 5-10 µm lateral per-scan noise of OCT tip localisation (Zhou 2018/2023); "
+        "3 µm, as the axial motion, gave 3.5 µm lateral repeatability, below that range",
     )  # fmt: skip
     jitter_correlation: float = param(
         0.9, doc="correlation of the motion from one B-scan to the next", min=0.0, max=0.99,
