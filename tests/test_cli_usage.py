@@ -81,6 +81,8 @@ MISTAKES = [
     (["scenario", "--config", "/nonexistent.toml"], "--config"),
     (["nocommand"], "nocommand"),
     (["--bogus"], "--bogus"),
+    (["tip", "/nonexistent-volume.oct"], "/nonexistent-volume.oct: no such file"),
+    (["tip", "/nonexistent-volume.npy", "--voxel-um", "1", "2"], "--voxel-um"),
     (["trials", "--bogus", "1"], "ilcrot trials: error: unrecognized arguments: --bogus 1"),
 ]
 

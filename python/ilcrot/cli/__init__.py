@@ -96,5 +96,7 @@ def _unsaved(args: argparse.Namespace) -> str:
 
 def _one_line(exc: BaseException) -> str:
     """The error's message on one line (a multi-line message is joined with "; ")."""
+    if isinstance(exc, OSError) and exc.strerror and exc.filename:  # not "[Errno 2] ...": the file, then why
+        return with_micro(f"{exc.filename}: {exc.strerror.lower()}")
     text = str(exc) or type(exc).__name__
     return with_micro("; ".join(part.strip() for part in text.splitlines() if part.strip()))
