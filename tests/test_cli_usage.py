@@ -287,3 +287,30 @@ def test_dynamic_progress_shows_the_time_left_on_a_terminal(tmp_path: Path, monk
     assert cli.main(["dynamic", "--iterations", "2", "--json", str(tmp_path / "d.json")]) == 0
     assert "dynamic ILC: 1/3" in term.text and "left" in term.text, term.text
     assert "dynamic ILC: iteration 2: max error q1" in term.text and "deg" in term.text
+
+
+def test_a_real_sigint_exits_130_with_one_line_and_no_traceback(tmp_path: Path) -> None:
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    state = tmp_path / "run"
+    argv = [sys.executable, "-m", "ilcrot", "kinematic", "--depth-max-mm", "0.5", "--roll-max-deg", "60",
+            "--roll-step-deg", "20", "--iterations", "50", "--state", str(state), "--json", str(tmp_path / "k.json")]
+    # SIGINT back to its default in the child: a shell's background job would start it ignored
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        manifest = state / "manifest.json"
+        if manifest.is_file() and "1" in json.loads(manifest.read_text()).get("iterations", {}):
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    last = err.strip().splitlines()[-1]
+    assert last.startswith("ilcrot kinematic: interrupted; iterations 0..") and f"--resume {state}" in last, last

@@ -90,7 +90,7 @@ def _unsaved(args: argparse.Namespace) -> str:
     """What an interrupted command without saved state leaves behind."""
     out = getattr(args, "out", None)
     if isinstance(out, str) and os.path.isdir(out) and os.listdir(out):
-        return f"nothing was saved to resume from; {out} holds the files written so far, incomplete (run the command again)"
+        return f"nothing was saved to resume from; the files in {out} may be incomplete or from an earlier run (run the command again)"
     return "nothing was saved (run the command again)"
 
 

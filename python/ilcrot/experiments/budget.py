@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from ilcrot._internal.progress import Progress
 from ilcrot.dynamic import DynamicILCConfig
+from ilcrot._internal.workers import ignore_sigint
 from ilcrot.experiments.pipeline import fast_trajectory, robots, run_dynamic, run_kinematic
 from ilcrot.experiments.rig import error_sources, only_sources, switch_off
 from ilcrot.experiments.scenario import Scenario
@@ -272,7 +273,7 @@ def _execute(jobs: dict[Any, tuple[Callable[..., Outcome], tuple[Any, ...]]], wo
                 bar.update()
             return out
         ctx = multiprocessing.get_context("spawn")  # a forked child can deadlock in rayon
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=ignore_sigint) as pool:
             futures: dict[Future[Outcome], Any] = {pool.submit(jobs[k][0], *jobs[k][1]): k for k in order}
             for fut in _as_completed(futures):
                 out[futures[fut]] = fut.result()

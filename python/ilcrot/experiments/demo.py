@@ -33,6 +33,7 @@ from numpy.typing import NDArray
 from ilcrot import oct as oct_
 from ilcrot._core import __version__
 from ilcrot.dynamic import result_json
+from ilcrot._internal.workers import ignore_sigint
 from ilcrot.experiments import figures
 from ilcrot.experiments.budget import Budget, run_budget
 from ilcrot.experiments.demo_report import comparisons, report_sections
@@ -278,7 +279,7 @@ def _start_budget(sc: Scenario, with_budget: bool) -> tuple[ProcessPoolExecutor 
         return None, None
     import multiprocessing
 
-    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"))
+    pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=ignore_sigint)
     return pool, pool.submit(run_budget, sc, progress=None)
 
 

@@ -17,13 +17,13 @@ import math
 import multiprocessing
 import numbers
 import os
-import signal
 from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
 
 from ilcrot._internal.progress import Progress
+from ilcrot._internal.workers import ignore_sigint
 
 __all__ = ["run_sweep", "table_text", "write_table", "read_table"]
 
@@ -34,12 +34,6 @@ def _check_row(seed: int, row: Any) -> Row:
     if not isinstance(row, Mapping):
         raise TypeError(f"task: expected a mapping of column -> value for seed {seed}, got {type(row).__name__}")
     return {"seed": seed, **dict(row)}
-
-
-def ignore_sigint() -> None:
-    """A worker's initializer: Ctrl-C is the parent's to handle (one line, exit 130), not every
-    worker's to answer with a traceback."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _progress(bar: Progress, done: int) -> None:

@@ -80,10 +80,10 @@ def summary_text(summary: Mapping[str, Any]) -> str:
             f"{s['draws']} draw{'s' if s['draws'] != 1 else ''}",
             f"kinematic: start peak median {s['kin_start_peak_um']['median']:.0f} µm; final RMS median "
             f"{k['median']:.1f} µm, p95 {k['p95']:.1f} µm, max {k['max']:.1f} µm; "
-            f"≤ 25 µm in {100 * it['reached']:.0f} % of draws (median {it['median']:g} iterations)",
+            f"≤ 25 µm in {100 * it['reached']:.0f} % of draws (median {it['median']:g} iteration{'' if it['median'] == 1 else 's'})",
             f"dynamic: final q4 max error median {q4['median']:.3g}°, p95 {q4['p95']:.3g}°; q1 median "
             f"{q1['median']:.3g}°; the paper's result in {100 * d['reached']:.0f} % of draws "
-            f"(median {d['median']:g} iterations); feasible {100 * s['dyn_feasible']:.0f} %",
+            f"(median {d['median']:g} iteration{'' if d['median'] == 1 else 's'}); feasible {100 * s['dyn_feasible']:.0f} %",
         ]
     )
 
