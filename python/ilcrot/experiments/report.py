@@ -153,6 +153,23 @@ def _in_paper_order(
     return [row for _, row in sorted(enumerate(rows), key=key)]
 
 
+def _markdown(out: Path, title: str, comparisons: Sequence[Comparison], sections: Sequence[tuple[str, str]],
+              shown: list[tuple[str, Path, str | None]]) -> str:
+    """report.md's text: the table, the sections, the figures (linked relative to ``out``)."""
+    md: list[str] = [f"# {title}", ""]
+    md += [f"| quantity | paper | {PAPER_ALGORITHM_COLUMN} | {ILCROT_COLUMN} | bar | |", "|---|---|---|---|---|---|"]
+    for row in comparisons:
+        md.append(f"| {row.quantity} | {row.paper} | {_value(row.paper_algorithm, row.unit)} | {_value(row.ours, row.unit)} "
+                  f"| {_target(row)} | {_verdict(row)} |")
+    md.append("")
+    for heading, text in sections:
+        md += [f"## {heading}", "", text.strip(), ""]
+    for heading, fig, caption in shown:
+        rel = os.path.relpath(Path(fig), out)
+        md += [f"### {heading}", "", f"![{heading}]({rel})", ""] + ([f"*{caption}*", ""] if caption else [])
+    return "\n".join(md)
+
+
 def write_json(path: str | Path, data: Mapping[str, Any]) -> Path:
     """Write ``data`` as indented JSON (keys in insertion order, NaN refused) atomically."""
     p = Path(path)
@@ -211,19 +228,8 @@ def write_report(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     shown = _in_paper_order(figures)
-    md: list[str] = [f"# {title}", ""]
-    md += [f"| quantity | paper | {PAPER_ALGORITHM_COLUMN} | {ILCROT_COLUMN} | bar | |", "|---|---|---|---|---|---|"]
-    for row in comparisons:
-        md.append(f"| {row.quantity} | {row.paper} | {_value(row.paper_algorithm, row.unit)} | {_value(row.ours, row.unit)} "
-                  f"| {_target(row)} | {_verdict(row)} |")
-    md.append("")
-    for heading, text in sections:
-        md += [f"## {heading}", "", text.strip(), ""]
-    for heading, fig, caption in shown:
-        rel = os.path.relpath(Path(fig), out)
-        md += [f"### {heading}", "", f"![{heading}]({rel})", ""] + ([f"*{caption}*", ""] if caption else [])
     md_path = out / "report.md"
-    atomic_write(md_path, "\n".join(md).encode("utf-8"))
+    atomic_write(md_path, _markdown(out, title, comparisons, sections, shown).encode("utf-8"))
 
     esc = html.escape
     parts = [
