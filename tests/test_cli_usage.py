@@ -314,3 +314,11 @@ def test_a_real_sigint_exits_130_with_one_line_and_no_traceback(tmp_path: Path) 
     assert "Traceback" not in err
     last = err.strip().splitlines()[-1]
     assert last.startswith("ilcrot kinematic: interrupted; iterations 0..") and f"--resume {state}" in last, last
+
+
+def test_unconverged_and_frozen_points_are_one_line_even_under_quiet(tmp_path: Path,
+                                                                      capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["kinematic", *SMALL, "--fault", "saturation", "--iterations", "4", "--quiet",
+                     "--json", str(tmp_path / "k.json")]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "unresponsive" in err[0] and "unconverged" in err[0], err

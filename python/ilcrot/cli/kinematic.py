@@ -353,8 +353,9 @@ def run(args: argparse.Namespace) -> int:
         with open(args.json, "w", encoding="utf-8") as fh:
             fh.write(text + "\n")
     summary = _summary(args, result, out)
-    if result.stopped:
-        print(summary, file=sys.stderr)  # a safety stop is said even under --quiet
+    counts = result.decision_counts()
+    if result.stopped or counts.get("unconverged", 0) or counts.get("unresponsive", 0):
+        print(summary, file=sys.stderr)  # a stop, frozen or unconverged points: said even under --quiet
     else:
         message(summary, quiet=args.quiet)
     return 0
