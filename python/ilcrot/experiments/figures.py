@@ -50,7 +50,7 @@ CAPTIONS: dict[str, str] = {
                                   "as the paper's 850 → 25 µm (grey diamonds), and levels off at the measurement "
                                   "repeatability; the dotted line is the bar the report judges against.",
     "fig8_fast_trajectory.png": "On the fast trajectory the tip errors before the dynamic ILC (warm colours) drop by "
-                                "about a decade after it (cool colours), to or below the paper's ≈ 20 µm line.",
+                                "one to two decades after it (cool colours), against the paper's ≈ 20 µm line.",
     "fig9_dynamic_ilc.png": "Each joint's tracking error shrinks over the iterations (darker to lighter, log axis) to "
                             "the paper's results, 0.1° for q1 and q2 and 1° for q4 (dashed), from its starting 2° "
                             "and 50° (dotted).",
@@ -59,15 +59,15 @@ CAPTIONS: dict[str, str] = {
     "budget.png": "The longest bars are the error sources that limit the method: each bar is the residual that "
                   "source leaves alone (log axis), against the paper's ≈ 25 µm and ≈ 1° (dashed), with every source "
                   "on ('all') and none ('none') for scale.",
-    "trials_outcomes.png": "Rotational insertion succeeds in more eyes than straight insertion, as in the paper's "
-                           "Table I (its rates marked); the whiskers are 95 % Wilson intervals.",
-    "trials_traces.png": "One eye through every arm: the rolling needle reaches the puncture force with less tissue "
-                         "deformation than the straight one.",
-    "trials_tip_paths.png": "The executed tip paths of the arms: the learned roll keeps the lateral excursion and "
-                            "the axial wobble small, the unlearned roll does not.",
-    "trials_success_map.png": "Where in roll amplitude and frequency the rotation arms succeed; the paper's ±100° "
-                              "at 1 Hz is marked.",
-    "trials_sensitivity.png": "How much each tissue parameter of the model moves the success rates; short bars "
+    "trials_outcomes.png": "Per arm, the share of eyes in each outcome and the success rate with its 95 % Wilson "
+                           "interval, beside the paper's Table I (rotation 9/10, straight 5/10).",
+    "trials_traces.png": "One eye through every arm: the tip force and the tissue's deformation over time, and the "
+                         "tip's depth against the retina's outer boundary and the RPE.",
+    "trials_tip_paths.png": "The tip path each arm executes: its lateral excursion and its axial wobble about the "
+                            "commanded insertion, the learned roll's beside the unlearned one's.",
+    "trials_success_map.png": "The success rate of each rotation arm over roll amplitude and frequency, with the "
+                              "paper's roll (A = 100°, 0..200° at 1 Hz) outlined.",
+    "trials_sensitivity.png": "How far each tissue parameter of the model moves each arm's success rate; short bars "
                               "mean the comparison does not hinge on that parameter.",
 }
 
