@@ -248,8 +248,21 @@ def run_budget(
     ]
     means = [MeanRow(m, kind, results[("mean", m, kind)], "µm" if kind == "kinematic" else "deg") for (_, m, kind) in means_jobs]
     budget = Budget(budget_rows, means, time.perf_counter() - t0)
-    budget.notes = _notes(budget) + [f"a run failed and is left out (null): {f}" for f in failures]
+    budget.notes = _notes(budget) + _grid_note(base) + [f"a run failed and is left out (null): {f}" for f in failures]
     return budget
+
+
+def _grid_note(sc: Scenario) -> list[str]:
+    """Why the budget's grid is not the whole story, when it is coarser than the loop's."""
+    n = len(sc.budget.grid.depth_mm) * len(sc.budget.grid.roll_deg)
+    full = len(sc.kinematic.grid.depth_mm) * len(sc.kinematic.grid.roll_deg)
+    if n >= full:
+        return []
+    return [
+        f"the kinematic rows run on the budget's grid, {n} points against the loop's {full}: a run about "
+        f"{full / n:.0f}x shorter, so what acts over time (the drift; against it, re-measured references and "
+        "re-approaches) weighs less here than in a full run; set budget.grid to kinematic.grid for full-length rows"
+    ]
 
 
 def _dynamic_without(config: DynamicILCConfig, mean: str) -> DynamicILCConfig:

@@ -91,7 +91,7 @@ def _scan_rows(scan: dict[str, Any] | None) -> list[Comparison]:
         Comparison("scan-efficient: true table error with the paper's scan count, bar 0.5x the paper's algorithm", "—",
                    float(g["error_at_paper_scans_um"]), "µm", target=0.5 * g["paper_true_rms_um"],
                    paper_algorithm=float(g["paper_true_rms_um"])),
-        Comparison("true tip error between the grid's roll nodes: the table interpolated (C1) vs the identified model", "—",
+        Comparison("true tip error between the grid's roll nodes: the identified model (ilcrot column) vs the learned table interpolated C1 (paper's-algorithm column)", "—",
                    float(off["model"]), "µm", paper_algorithm=float(off["hermite"])),
     ]
 
