@@ -36,7 +36,7 @@ have() {
     fi
 }
 
-common=(--no-shuffle --sharding round-robin --minimum-test-timeout 60 --jobs 1 --baseline run --copy-target true)
+common=(--no-shuffle --sharding round-robin --minimum-test-timeout 60 --jobs 1 --baseline run)
 
 case "${1:-}" in
 list)
@@ -59,6 +59,16 @@ run)
     mkdir -p "$out"
     args=("${common[@]}" -p "$crate" --shard "$shard" --output "$out")
     [ -n "$file" ] && args+=(--file "$file")
+    # MUTANTS_IN_PLACE=1: mutate the worktree itself and reuse its built target (much faster on
+    # a loaded machine than a copy, whose dependencies rebuild; do not edit or commit the cores
+    # meanwhile). MUTANTS_TEST_ARGS: cargo test's target selection, e.g. "--lib" or "--lib --tests".
+    if [ "${MUTANTS_IN_PLACE:-0}" = 1 ]; then
+        args+=(--in-place)
+    else
+        args+=(--copy-target true)
+    fi
+    # shellcheck disable=SC2206
+    [ -n "${MUTANTS_TEST_ARGS:-}" ] && args+=(-- ${MUTANTS_TEST_ARGS})
     # cargo-mutants exits 2 when mutants survive: that is a result, not a failure of the script
     "${NICE[@]}" cargo mutants "${args[@]}" || [ $? -eq 2 ] || [ $? -eq 3 ]
     ;;

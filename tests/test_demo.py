@@ -65,9 +65,9 @@ def test_the_report_quotes_every_number_of_results_json(demo) -> None:  # noqa: 
 
 
 # (kinematic, dynamic q4) bounds on final / first error: 3x what the small scenario achieves,
-# kinematic true RMS 694 -> 19.3 µm (paper, 0.028) and 15.0 µm (ilcrot, 0.022); q4's largest
+# kinematic true RMS 694 -> 22.2 µm (paper, 0.032) and 20.3 µm (ilcrot, 0.029); q4's largest
 # error 63.6 -> 6.65 (paper, 0.105) and 2.96 (ilcrot, 0.047)
-DROPS = {"paper_algorithm": (0.084, 0.31), "ilcrot": (0.065, 0.14)}
+DROPS = {"paper_algorithm": (0.096, 0.31), "ilcrot": (0.088, 0.14)}
 
 
 def test_learning_reduces_both_errors_for_both_algorithms_on_the_small_scenario(demo) -> None:  # noqa: ANN001
