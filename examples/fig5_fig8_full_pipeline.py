@@ -12,8 +12,11 @@ import sys
 from ilcrot.experiments.demo import run_demo
 from ilcrot.experiments.scenario import default_scenario, load_scenario
 
-out = sys.argv[1] if len(sys.argv) > 1 else "ilcrot-demo"
-scenario = load_scenario(sys.argv[2]) if len(sys.argv) > 2 else default_scenario()
-result = run_demo(scenario, out)
-print(f"Fig. 5: {result.out_dir / 'fig5_tip_paths.png'}")
-print(f"Fig. 8: {result.out_dir / 'fig8_fast_trajectory.png'}")
+# The demo's budget and trials run in a process pool, whose workers import this file again:
+# the guard keeps them from starting a demo of their own.
+if __name__ == "__main__":
+    out = sys.argv[1] if len(sys.argv) > 1 else "ilcrot-demo"
+    scenario = load_scenario(sys.argv[2]) if len(sys.argv) > 2 else default_scenario()
+    result = run_demo(scenario, out)
+    print(f"Fig. 5: {result.out_dir / 'fig5_tip_paths.png'}")
+    print(f"Fig. 8: {result.out_dir / 'fig8_fast_trajectory.png'}")

@@ -219,3 +219,82 @@ impl<'a> Run<'a> {
         self.out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stop() -> Stop {
+        Stop {
+            planned_um: 100.0,
+            limit_um: 1000.0,
+            latency: 3,
+            crossed_at: None,
+            planned_at: None,
+            at: None,
+        }
+    }
+
+    #[test]
+    fn the_stop_waits_for_a_crossing_that_comes_after_the_planned_depth() {
+        let mut s = stop();
+        s.update(0, 50.0, false);
+        s.update(1, 120.0, false); // planned depth reached, nothing crossed yet
+        s.update(2, 130.0, false);
+        assert_eq!(s.at, None);
+        s.update(5, 140.0, true); // the crossing: stop one sample and the latency later
+        assert_eq!(s.at, Some(5 + 1 + 3));
+        s.update(6, 2000.0, true); // once set, the stop stays
+        assert_eq!(s.at, Some(9));
+    }
+
+    #[test]
+    fn a_crossing_before_the_planned_depth_stops_at_the_planned_depth() {
+        let mut s = stop();
+        s.update(0, 50.0, true);
+        assert_eq!(s.at, None);
+        s.update(4, 100.0, false);
+        assert_eq!(s.at, Some(5));
+        let mut t = stop();
+        t.update(7, 1000.0, false); // the limit alone stops
+        assert_eq!(t.at, Some(8));
+    }
+
+    #[test]
+    fn the_ring_twist_sums_the_roll_inside_and_slips_at_its_limit() {
+        let mut e = Entry {
+            at: Some([0.0, 0.0]),
+            sweep_um: 0.0,
+            twist_rad: 0.0,
+            max_twist_rad: 0.0,
+            slip_rad: 0.5,
+        };
+        e.update([3.0, 4.0], 0.1, true);
+        e.update([0.0, 0.0], 0.2, true);
+        assert!((e.twist_rad - 0.3).abs() < 1e-12, "{}", e.twist_rad);
+        assert_eq!(e.sweep_um, 5.0);
+        e.update([0.0, 0.0], 1.0, true);
+        assert_eq!(e.twist_rad, 0.5); // slipped at the limit
+        e.update([0.0, 0.0], -0.2, false); // outside the tissue: no twist
+        assert_eq!(e.twist_rad, 0.5);
+        assert_eq!(e.max_twist_rad, 0.5);
+        let mut before = Entry { at: None, ..e };
+        before.update([9.0, 9.0], 0.1, true); // before the puncture nothing is tracked
+        assert_eq!((before.sweep_um, before.twist_rad), (5.0, 0.5));
+    }
+
+    #[test]
+    fn a_path_knows_its_length() {
+        let a = [0.0, 1.0];
+        let p = Path {
+            dt_s: 1e-3,
+            axial_um: &a,
+            commanded_um: &a,
+            lateral_um: &[0.0; 4],
+            roll_rate_rad_s: &a,
+        };
+        assert_eq!(p.len(), 2);
+        assert!(!p.is_empty());
+        assert!(Path { axial_um: &[], ..p }.is_empty());
+    }
+}
