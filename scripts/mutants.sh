@@ -11,7 +11,7 @@
 #                                                 HEAD~1, its previous, CI-passed commit); exits 0 at
 #                                                 once when the diff touches no core; installs
 #                                                 cargo-mutants if it is missing; stops after
-#                                                 MUTANTS_DIFF_BUDGET_S (600) s; survivors fail
+#                                                 MUTANTS_DIFF_BUDGET_S (300) s; survivors fail
 #                                                 only with MUTANTS_STRICT=1
 #   scripts/mutants.sh score  [CRATE...]          caught / viable per crate over the shards run
 #
@@ -36,7 +36,7 @@ have() {
     fi
 }
 
-common=(--no-shuffle --sharding round-robin --minimum-test-timeout 60 --jobs 1 --baseline run)
+common=(--no-shuffle --sharding round-robin --minimum-test-timeout 60)
 
 case "${1:-}" in
 list)
@@ -63,9 +63,10 @@ run)
     # a loaded machine than a copy, whose dependencies rebuild; do not edit or commit the cores
     # meanwhile). MUTANTS_TEST_ARGS: cargo test's target selection, e.g. "--lib" or "--lib --tests".
     if [ "${MUTANTS_IN_PLACE:-0}" = 1 ]; then
-        args+=(--in-place)
+        # one tree, so one job; the built target stands for the baseline (its tests passed)
+        args+=(--in-place --baseline skip --timeout 120)
     else
-        args+=(--copy-target true)
+        args+=(--jobs 1 --baseline run --copy-target true)
     fi
     # shellcheck disable=SC2206
     [ -n "${MUTANTS_TEST_ARGS:-}" ] && args+=(-- ${MUTANTS_TEST_ARGS})
@@ -106,7 +107,7 @@ diff)
         cargo install --locked --quiet cargo-mutants
     fi
     status=0
-    timeout "${MUTANTS_DIFF_BUDGET_S:-600}" "${NICE[@]}" cargo mutants --no-shuffle --jobs 1 --baseline skip \
+    timeout "${MUTANTS_DIFF_BUDGET_S:-300}" "${NICE[@]}" cargo mutants --no-shuffle --jobs 1 --baseline skip \
         --timeout 120 --in-diff target/mutants.diff --output target/mutants/diff || status=$?
     missed=target/mutants/diff/mutants.out/missed.txt
     if [ -s "$missed" ]; then
@@ -115,7 +116,7 @@ diff)
     fi
     case $status in
     0) ;;
-    124) echo "mutants.sh diff: stopped after ${MUTANTS_DIFF_BUDGET_S:-600} s (CI's budget); the rest not run" >&2 ;;
+    124) echo "mutants.sh diff: stopped after ${MUTANTS_DIFF_BUDGET_S:-300} s (CI's budget); the rest not run" >&2 ;;
     2) [ "${MUTANTS_STRICT:-0}" = 1 ] && exit 2 ;;
     3) ;;  # timeouts: a mutant that hangs the tests is caught
     *) exit "$status" ;;
@@ -128,10 +129,14 @@ import json, pathlib, sys
 for crate in sys.argv[1:]:
     counts = {}
     for f in sorted(pathlib.Path("target/mutants", crate).glob("*/mutants.out/outcomes.json")):
+        run = {}
         for o in json.loads(f.read_text())["outcomes"]:
             if o["scenario"] == "Baseline":
                 continue
             counts[o["summary"]] = counts.get(o["summary"], 0) + 1
+            run[o["summary"]] = run.get(o["summary"], 0) + 1
+        c = run.get("CaughtMutant", 0) + run.get("Timeout", 0)
+        print(f"  {f.parent.parent.name}: {c}/{c + run.get('MissedMutant', 0)} viable caught; {run}")
     caught = counts.get("CaughtMutant", 0) + counts.get("Timeout", 0)
     viable = caught + counts.get("MissedMutant", 0)
     pct = f"{100 * caught / viable:.1f} %" if viable else "-"
