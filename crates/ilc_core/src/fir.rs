@@ -140,7 +140,10 @@ mod tests {
         assert_eq!(blackman_harris(1), vec![1.0]);
         let two = blackman_harris(2);
         assert_eq!(two.len(), 2);
-        assert!((two[0] - 6e-5).abs() < 1e-14 && (two[1] - 6e-5).abs() < 1e-14, "{two:?}");
+        assert!(
+            (two[0] - 6e-5).abs() < 1e-14 && (two[1] - 6e-5).abs() < 1e-14,
+            "{two:?}"
+        );
     }
 
     /// The tail scaling h[k] *= w[taps + k] / w[taps] against numpy/scipy on a step response:

@@ -99,7 +99,10 @@ mod tests {
         let u = Vector3::new(-0.2, 0.9, -0.3);
         assert_eq!(fix_sign(u), u);
         // a tie goes to the first largest component (nalgebra's iamax)
-        assert_eq!(fix_sign(Vector3::new(-1.0, 1.0, 0.0)), Vector3::new(1.0, -1.0, 0.0));
+        assert_eq!(
+            fix_sign(Vector3::new(-1.0, 1.0, 0.0)),
+            Vector3::new(1.0, -1.0, 0.0)
+        );
     }
 
     #[test]
@@ -128,7 +131,11 @@ mod tests {
             pts.push([1.0, 0.0, 0.5 * t]);
         }
         let r = pca(&pts).unwrap();
-        assert!((r.mean - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12, "{:?}", r.mean);
+        assert!(
+            (r.mean - Vector3::new(1.0, 0.0, 0.0)).norm() < 1e-12,
+            "{:?}",
+            r.mean
+        );
         // sum of squares / (N - 1): 1000/14, 40/14, 2.5/14
         let want = Vector3::new(1000.0 / 14.0, 40.0 / 14.0, 2.5 / 14.0);
         assert!((r.variances - want).norm() < 1e-9, "{:?}", r.variances);
