@@ -240,7 +240,8 @@ def test_the_plan_round_trips_through_its_dict() -> None:
 
 def test_every_scenario_is_a_seeded_plan_with_an_optional_home() -> None:
     names = set(fault_scenarios())
-    assert names == {"outliers", "lost", "registration", "burst", "saturation", "singular"}
+    assert names == {"outliers", "lost", "registration", "burst", "saturation", "singular",
+                     "outliers_drift", "lost_burst", "long_burst", "far_home"}
     for name in names:
         plan, home = fault_scenario(name, 3)
         again = fault_scenario(name, 3)
