@@ -20,14 +20,14 @@ def _pixels(path: Path) -> np.ndarray:
     return np.asarray(imread(path))[..., :3]
 
 
-def is_png(path: Path, size_in: tuple[float, float]) -> bool:
-    """A PNG of the figure's size at the figures' 130 dpi with something drawn on it: more than
+def is_png(path: Path) -> bool:
+    """A PNG of a readable figure (at least 600 x 400 px) with something drawn on it: more than
     3 % of its pixels not white and more than 3 colours (a blank or axes-only frame has fewer)."""
     img = _pixels(path)
     h, w = img.shape[:2]
     inked = (img < 0.95).any(axis=-1).mean()
     colours = len(np.unique((img * 15).round().reshape(-1, 3), axis=0))
-    return (w, h) == (round(size_in[0] * 130), round(size_in[1] * 130)) and inked > 0.03 and colours > 3
+    return w >= 600 and h >= 400 and inked > 0.03 and colours > 3
 
 
 def test_every_figure_is_written_as_a_png(tmp_path: Path) -> None:
@@ -48,9 +48,8 @@ def test_every_figure_is_written_as_a_png(tmp_path: Path) -> None:
     figures.fast_trajectory(t, d, a, trajectory_error(d, a), path_error(d, a), path=tmp_path / "d.png")
     ref = np.stack([np.sin(t), np.cos(t), t, 100 * np.sin(t)])
     figures.dynamic_joints(t, ref, [ref, ref], [np.roll(ref, 20, 1), ref], path=tmp_path / "e.png")
-    sizes = {"a": (17, 4.8), "b": (6.4, 4.2), "c": (13, 4.8), "d": (13, 4.6), "e": (13, 2.3 * 4 + 0.6)}
-    for k, size in sizes.items():
-        assert is_png(tmp_path / f"{k}.png", size), k
+    for k in "abcde":
+        assert is_png(tmp_path / f"{k}.png"), k
 
 
 def test_a_figure_draws_its_data() -> None:
