@@ -67,6 +67,15 @@ def test_the_inner_loop_makes_the_nominal_model_predict_the_commanded_correction
     assert "KinematicUpdate(points=100" in repr(up)
 
 
+def test_the_update_reads_fortran_ordered_joints_as_the_same_joints() -> None:
+    # A Fortran-ordered array is contiguous too; its raw buffer is column-major.
+    q = KinematicGrid().joints()[:, 1:].reshape(-1, 4)[:7]
+    e = np.random.default_rng(4).normal(0, 0.4, (len(q), 3))
+    c = _core.kinematic_update(NOMINAL._chain, q, e, 0.7)
+    f = _core.kinematic_update(NOMINAL._chain, np.asfortranarray(q), np.asfortranarray(e), 0.7)
+    np.testing.assert_array_equal(f.q, c.q)
+
+
 def test_the_paper_result_on_the_default_robot_for_several_seeds() -> None:
     for seed in range(3):
         run = KinematicILC(problem(seed)).run(4)

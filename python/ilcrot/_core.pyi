@@ -131,12 +131,12 @@ def convergence_certificate(
     h: ArrayLike,
     g_plant: ArrayLike,
     gain: float,
-    method: str = "phase_only",
-    rho: float = 0.1,
-    cutoff_hz: float | None = None,
-    fs_hz: float = 1000.0,
-    order: int = 2,
-    n_freq: int = 2049,
+    method: str,
+    rho: float,
+    cutoff_hz: float | None,
+    fs_hz: float,
+    order: int,
+    n_freq: int,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], float]: ...
 
 # --- servo, saturation, path error (crates/ilcrot_py/src/dynamic.rs) ----------------------
@@ -193,10 +193,10 @@ def kinematic_update(
     learning_gain: float,
     central: bool = True,
     step: list[float] | None = None,
-    condition_limit: float = 1e4,
-    damping: float = 1e-2,
-    tolerance_mm: float = 1e-9,
-    max_inner_iterations: int = 50,
+    condition_limit: float | None = None,
+    damping: float | None = None,
+    tolerance_mm: float | None = None,
+    max_inner_iterations: int | None = None,
     correction: NDArray[np.float64] | None = None,
 ) -> KinematicUpdate: ...
 def jacobian_correction(
@@ -209,7 +209,7 @@ def jacobian_correction(
 ) -> NDArray[np.float64]: ...
 def convergence_contraction(j_star: NDArray[np.float64], gain: NDArray[np.float64]) -> NDArray[np.float64]: ...
 def dls_inverse_batch(
-    j: NDArray[np.float64], condition_limit: float = 1e4, damping: float = 1e-2
+    j: NDArray[np.float64], condition_limit: float | None = None, damping: float | None = None
 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]: ...
 def interpolate_table(
     depth_nodes_mm: list[float],
@@ -397,25 +397,25 @@ def identify_iriss(
     tips_mm: NDArray[np.float64],
     time: NDArray[np.float64] | None = None,
     *,
-    tip_distance_mm: float = 20.0,
-    registration: bool = True,
-    drift: bool = False,
-    loss: str = "huber",
+    tip_distance_mm: float,
+    registration: bool,
+    drift: bool,
+    loss: str,
     loss_parameter: float | None = None,
-    prior_scale: float = 3.0,
-    max_iterations: int = 50,
-    tolerance: float = 1e-7,
-    per_axis_noise: bool = True,
-    min_noise_mm: float = 1e-6,
+    prior_scale: float,
+    max_iterations: int | None = None,
+    tolerance: float | None = None,
+    per_axis_noise: bool | None = None,
+    min_noise_mm: float | None = None,
     start: list[float] | None = None,
 ) -> IdentifiedModel: ...
 def nominal_model(
     noise_mm: list[float],
     *,
-    tip_distance_mm: float = 20.0,
-    registration: bool = True,
-    drift: bool = False,
-    prior_scale: float = 3.0,
+    tip_distance_mm: float,
+    registration: bool,
+    drift: bool,
+    prior_scale: float,
 ) -> IdentifiedModel: ...
 
 # --- insertion model (crates/insertion) -------------------------------------------------------

@@ -19,7 +19,8 @@ use nalgebra::{Matrix3, Vector3, Vector4};
 use crate::dls::spectral_norm;
 use crate::error::{IlcError, Result};
 use crate::jacobian::JacobianMethod;
-use crate::kinematic_ilc::TipModel;
+use crate::kinematic_ilc::{update_grid, update_point, PointUpdate, TipModel, UpdateOptions};
+use rayon::prelude::*;
 
 /// The nominal model plus a linear Jacobian correction around `anchor`:
 /// FK(q) = FK_nom(q) + Δ·(q − anchor)₁..₃, so J(q) = J_nom(q) + Δ.
@@ -54,6 +55,49 @@ impl<M: TipModel + ?Sized> TipModel for SecantCorrected<'_, M> {
     fn jacobian3(&self, q: &Vector4<f64>, method: &JacobianMethod) -> Result<Matrix3<f64>> {
         Ok(self.base.jacobian3(q, method)? + self.delta)
     }
+}
+
+/// [`crate::kinematic_ilc::update_grid`] with a learned correction per grid point: point `i`
+/// runs the paper's inner loop on [`SecantCorrected`] about its own joints `q[i]` with
+/// `delta[i]`; without corrections, on the nominal model.
+///
+/// # Errors
+/// [`IlcError::Shape`] naming `correction` if it has not one matrix per point; otherwise as
+/// [`update_grid`].
+pub fn update_grid_corrected<M: TipModel + Sync + ?Sized>(
+    model: &M,
+    q: &[Vector4<f64>],
+    error_mm: &[Vector3<f64>],
+    correction: Option<&[Matrix3<f64>]>,
+    options: &UpdateOptions,
+) -> Result<Vec<PointUpdate>> {
+    let Some(delta) = correction else {
+        return update_grid(model, q, error_mm, options);
+    };
+    if delta.len() != q.len() || error_mm.len() != q.len() {
+        let (name, got) = if delta.len() != q.len() {
+            ("correction", delta.len())
+        } else {
+            ("error_mm", error_mm.len())
+        };
+        return Err(IlcError::Shape {
+            name,
+            expected: format!("{} rows, one per row of q", q.len()),
+            got: format!("{got} rows"),
+        });
+    }
+    options.validate()?;
+    (0..q.len())
+        .into_par_iter()
+        .map(|i| {
+            let local = SecantCorrected {
+                base: model,
+                anchor: q[i],
+                delta: delta[i],
+            };
+            update_point(&local, &q[i], &error_mm[i], options)
+        })
+        .collect()
 }
 
 /// One secant pair: the applied joint change and the unpredicted part of the tip motion.
@@ -152,6 +196,37 @@ pub fn fit_jacobian_correction(
     let delta_scaled = chol.solve(&a.transpose()).transpose();
     // Δ = Δ̃ S: the scaled unknowns act on S·Δq.
     Ok(delta_scaled * Matrix3::from_diagonal(scale))
+}
+
+/// [`fit_jacobian_correction`] at each of `points` grid points, in parallel: `weights` holds
+/// one row of a weight per pair for each point (row-major, `points · pairs.len()` values).
+///
+/// # Errors
+/// [`IlcError::Shape`] naming `weights` if it holds another count; otherwise the first grid
+/// point's error.
+pub fn fit_jacobian_corrections(
+    points: usize,
+    pairs: &[SecantPair],
+    weights: &[f64],
+    scale: &Vector3<f64>,
+    regularization_mm2: f64,
+    excitation_floor_mm2: f64,
+) -> Result<Vec<Matrix3<f64>>> {
+    let p = pairs.len();
+    if weights.len() != points * p {
+        return Err(IlcError::Shape {
+            name: "weights",
+            expected: format!("{points} rows of {p} weights, one per secant pair"),
+            got: format!("{} weights", weights.len()),
+        });
+    }
+    (0..points)
+        .into_par_iter()
+        .map(|g| {
+            let w = &weights[g * p..(g + 1) * p];
+            fit_jacobian_correction(pairs, w, scale, regularization_mm2, excitation_floor_mm2)
+        })
+        .collect()
 }
 
 /// ‖I − J*·L‖₂: the convergence condition of the kinematic ILC (< 1 converges).

@@ -190,3 +190,31 @@ pub fn ilc_update(
     }
     Ok(next)
 }
+
+/// Every joint's servo run on its row of commands `u` (one [`crate::servo::Servo`] and one
+/// start position a row), the joints in parallel; the outputs row after row, as `u`.
+///
+/// # Errors
+/// [`IlcError::Shape`] naming `servos` or `start` if either has not one entry a row;
+/// otherwise the first joint's error.
+pub fn simulate_joints(
+    servos: &[crate::servo::Servo],
+    u: &Rows<'_>,
+    start: &[Option<f64>],
+    nonlinear: bool,
+) -> Result<Vec<f64>> {
+    for (name, len) in [("servos", servos.len()), ("start", start.len())] {
+        if len != u.rows {
+            return Err(IlcError::Shape {
+                name,
+                expected: format!("{} entries, one per row of u", u.rows),
+                got: format!("{len}"),
+            });
+        }
+    }
+    let rows = (0..u.rows)
+        .into_par_iter()
+        .map(|j| servos[j].simulate(u.row(j), start[j], nonlinear))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(rows.concat())
+}

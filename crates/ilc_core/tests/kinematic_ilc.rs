@@ -1,7 +1,9 @@
 //! Behaviour of the kinematic ILC update, the DLS inverse, the learned Jacobian and the
 //! convergence condition.
 
-use ilc_core::broyden::{contraction, fit_jacobian_correction, SecantCorrected, SecantPair};
+use ilc_core::broyden::{
+    contraction, fit_jacobian_correction, update_grid_corrected, SecantCorrected, SecantPair,
+};
 use ilc_core::dls::{dls_inverse, DlsOptions};
 use ilc_core::error::Result;
 use ilc_core::kinematic_ilc::{central_jacobian3, update_grid, update_point, UpdateOptions};
@@ -370,4 +372,41 @@ fn iterating_on_the_nominal_iriss_removes_the_true_robots_roll_orbit() {
     }
     assert!(worst_start > 0.7, "orbit {worst_start} mm");
     assert!(worst_end < 1e-6, "after 4 updates {worst_end} mm");
+}
+
+#[test]
+fn a_corrected_grid_update_runs_each_point_on_its_own_secant_model() {
+    let m = Rcm { e: 0.5 };
+    let q = [
+        Vector4::new(0.1, 0.3, 20.0, 0.0),
+        Vector4::new(-0.2, 0.4, 21.0, 1.0),
+    ];
+    let e = [
+        Vector3::new(0.05, -0.02, 0.1),
+        Vector3::new(-0.03, 0.04, 0.0),
+    ];
+    let delta = [
+        Matrix3::new(0.5, 0.0, 0.1, 0.0, -0.4, 0.0, 0.0, 0.2, 0.01),
+        Matrix3::zeros(),
+    ];
+    let opts = UpdateOptions::default();
+    let grid = update_grid_corrected(&m, &q, &e, Some(&delta), &opts).unwrap();
+    for i in 0..2 {
+        let local = SecantCorrected {
+            base: &m,
+            anchor: q[i],
+            delta: delta[i],
+        };
+        let one = update_point(&local, &q[i], &e[i], &opts).unwrap();
+        assert_eq!(grid[i].q, one.q);
+        assert_eq!(grid[i].gain, one.gain);
+    }
+    // without corrections it is the nominal grid update, bit for bit
+    let plain = update_grid_corrected(&m, &q, &e, None, &opts).unwrap();
+    let nominal = update_grid(&m, &q, &e, &opts).unwrap();
+    assert_eq!(plain[1].q, nominal[1].q);
+    let msg = update_grid_corrected(&m, &q, &e, Some(&delta[..1]), &opts)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with("correction"), "{msg}");
 }

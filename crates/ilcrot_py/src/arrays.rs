@@ -1,12 +1,14 @@
-//! Argument conversion shared by the filter bindings: array-likes to real float64 arrays and
-//! Python numbers to Rust scalars, with a `TypeError` (wrong kind) or `ValueError` (out of
-//! range) that names the argument instead of numpy's or pyo3's anonymous message.
+//! Argument conversion shared by every binding: array-likes to real float64 arrays, arrays to
+//! row-major values (borrowed when they already are, copied otherwise), shape and finiteness
+//! checks, and Python numbers to Rust scalars, with a `TypeError` (wrong kind) or `ValueError`
+//! (out of range) that names the argument instead of numpy's or pyo3's anonymous message.
 
 use numpy::{PyArrayDescrMethods, PyArrayDyn, PyReadonlyArrayDyn, PyUntypedArray};
-use numpy::{PyArrayMethods, PyUntypedArrayMethods};
+use numpy::{PyArrayMethods, PyReadonlyArray, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyString};
+use std::borrow::Cow;
 
 /// The Python type name of `obj`, for messages.
 fn type_name(obj: &Bound<'_, PyAny>) -> String {
@@ -147,6 +149,33 @@ pub fn check_finite_output(out: &[f64], names: &str, way_out: &str) -> PyResult<
     } else {
         Err(PyValueError::new_err(format!(
             "{names}: the result overflowed float64 (values too large); {way_out}"
+        )))
+    }
+}
+
+/// The array's values in row-major (C) order: borrowed when the array is C-contiguous, copied
+/// otherwise. (`as_slice` alone also accepts Fortran order, whose slice is column-major.)
+pub fn row_major<'a, D: numpy::ndarray::Dimension>(
+    a: &'a PyReadonlyArray<'_, f64, D>,
+) -> Cow<'a, [f64]> {
+    match a.as_slice() {
+        Ok(s) if a.is_c_contiguous() => Cow::Borrowed(s),
+        _ => Cow::Owned(a.as_array().iter().copied().collect()),
+    }
+}
+
+/// A `ValueError` naming `name`, the shape expected and the shape received.
+pub fn shape_err(name: &str, expected: String, got: &[usize]) -> PyErr {
+    PyValueError::new_err(format!("{name}: expected shape {expected}, got {got:?}"))
+}
+
+/// Fails with a `ValueError` naming `name` when `v` holds NaN or ±inf.
+pub fn check_finite(name: &str, v: &[f64]) -> PyResult<()> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(())
+    } else {
+        Err(PyValueError::new_err(format!(
+            "{name}: expected finite values, found NaN or infinity"
         )))
     }
 }

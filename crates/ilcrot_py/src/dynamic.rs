@@ -7,6 +7,7 @@
 use crate::arrays::{check_finite_output, float_arg, real_array};
 use crate::errors::ilc_err;
 use crate::filters::{signal, to_py, Signal};
+use ilc_core::dynamic_ilc::simulate_joints;
 use ilc_core::path::path_error;
 use ilc_core::saturation::project;
 use ilc_core::servo::{discretise, Servo};
@@ -16,7 +17,6 @@ use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyBool;
-use rayon::prelude::*;
 
 /// A per-row parameter: a number (the same for every row) or one value a row.
 fn per_row(obj: &Bound<'_, PyAny>, name: &str, rows: usize) -> PyResult<Vec<f64>> {
@@ -122,14 +122,8 @@ fn servo_simulate_py<'py>(
         .collect();
     let rows = u.rows("u")?;
     let out = py
-        .detach(|| -> Result<Vec<Vec<f64>>, IlcError> {
-            (0..n)
-                .into_par_iter()
-                .map(|j| servos[j].simulate(rows.row(j), start[j], nonlinear))
-                .collect()
-        })
+        .detach(|| simulate_joints(&servos, &rows, &start, nonlinear))
         .map_err(ilc_err)?;
-    let out = out.concat();
     check_finite_output(&out, "u", "scale the commands down")?;
     to_py(py, &u.shape, out)
 }

@@ -12,11 +12,8 @@ use numpy::{
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
+use crate::arrays::shape_err;
 use crate::errors::ilc_err;
-
-fn shape_err(name: &str, expected: String, got: &[usize]) -> PyErr {
-    PyValueError::new_err(format!("{name}: expected shape {expected}, got {got:?}"))
-}
 
 fn array4(name: &str, v: Vec<f64>) -> PyResult<[f64; 4]> {
     <[f64; 4]>::try_from(v.as_slice())

@@ -7,7 +7,9 @@
 //! is released around the numerics. Scalars are converted by hand so that a wrong type names its
 //! argument, and every result is checked once for float64 overflow (finite but huge inputs).
 
-use crate::arrays::{check_finite_output, float_arg, int_arg, opt_float_arg, real_array, str_arg};
+use crate::arrays::{
+    check_finite_output, float_arg, int_arg, opt_float_arg, real_array, row_major, str_arg,
+};
 use crate::errors::ilc_err;
 use ilc_core::certificate::{certificate, Learning};
 use ilc_core::dynamic_ilc::{ilc_update, phase_only_rows, zero_phase_rows, QFilter, Rows};
@@ -55,11 +57,7 @@ pub(crate) fn signal<'a>(
     }
     let cols = shape[shape.len() - 1];
     let rows = shape[..shape.len() - 1].iter().product();
-    // `as_slice` also accepts Fortran order; only C order is row-major.
-    let data = match arr.as_slice() {
-        Ok(s) if arr.is_c_contiguous() => Cow::Borrowed(s),
-        _ => Cow::Owned(arr.as_array().iter().copied().collect()),
-    };
+    let data = row_major(arr);
     Ok(Signal {
         data,
         shape,
@@ -324,11 +322,11 @@ fn norm_optimal_step_py<'py>(
 }
 
 /// Frequency-domain convergence certificate; returns `(freq_hz, q_gain, contraction,
-/// max_safe_gain)`.
+/// max_safe_gain)`. Every argument is required: the defaults are `ilcrot.dynamic.certify`'s
+/// (`cutoff_hz=None` is no Q filter).
 #[pyfunction(
     name = "convergence_certificate",
-    signature = (h, g_plant, gain, method=None, rho=None, cutoff_hz=None, fs_hz=None, order=None, n_freq=None),
-    text_signature = "(h, g_plant, gain, method='phase_only', rho=0.1, cutoff_hz=None, fs_hz=1000.0, order=2, n_freq=2049)"
+    signature = (h, g_plant, gain, method, rho, cutoff_hz, fs_hz, order, n_freq)
 )]
 #[allow(clippy::too_many_arguments, clippy::type_complexity)]
 fn convergence_certificate_py<'py>(
@@ -336,12 +334,12 @@ fn convergence_certificate_py<'py>(
     h: &Bound<'py, PyAny>,
     g_plant: &Bound<'py, PyAny>,
     gain: &Bound<'py, PyAny>,
-    method: Option<&Bound<'py, PyAny>>,
-    rho: Option<&Bound<'py, PyAny>>,
+    method: &Bound<'py, PyAny>,
+    rho: &Bound<'py, PyAny>,
     cutoff_hz: Option<&Bound<'py, PyAny>>,
-    fs_hz: Option<&Bound<'py, PyAny>>,
-    order: Option<&Bound<'py, PyAny>>,
-    n_freq: Option<&Bound<'py, PyAny>>,
+    fs_hz: &Bound<'py, PyAny>,
+    order: &Bound<'py, PyAny>,
+    n_freq: &Bound<'py, PyAny>,
 ) -> PyResult<(
     Bound<'py, PyArray1<f64>>,
     Bound<'py, PyArray1<f64>>,
@@ -349,12 +347,9 @@ fn convergence_certificate_py<'py>(
     f64,
 )> {
     let gain = float_arg(gain, "gain")?;
-    let rho = opt_float_arg(rho, "rho")?.unwrap_or(0.1);
+    let rho = float_arg(rho, "rho")?;
     let expected_method = "\"phase_only\" or \"norm_optimal\"";
-    let method = match method.filter(|m| !m.is_none()) {
-        None => "phase_only".to_string(),
-        Some(m) => str_arg(m, "method", expected_method)?,
-    };
+    let method = str_arg(method, "method", expected_method)?;
     let learning = match method.as_str() {
         "phase_only" => Learning::PhaseOnly,
         "norm_optimal" => Learning::NormOptimal { rho },
@@ -365,18 +360,12 @@ fn convergence_certificate_py<'py>(
         }
     };
     let cutoff_hz = opt_float_arg(cutoff_hz, "cutoff_hz")?;
-    let fs_hz = opt_float_arg(fs_hz, "fs_hz")?.unwrap_or(1000.0);
-    let q = q_filter(cutoff_hz, Some(fs_hz), order)?;
-    let n_freq = match n_freq.filter(|n| !n.is_none()) {
-        None => 2049,
-        Some(n) => {
-            let expected = "a frequency count of at least 2";
-            let n = int_arg(n, "n_freq", expected)?;
-            usize::try_from(n).map_err(|_| {
-                PyValueError::new_err(format!("n_freq: expected {expected}, got {n}"))
-            })?
-        }
-    };
+    let fs_hz = float_arg(fs_hz, "fs_hz")?;
+    let q = q_filter(cutoff_hz, Some(fs_hz), Some(order))?;
+    let expected = "a frequency count of at least 2";
+    let n = int_arg(n_freq, "n_freq", expected)?;
+    let n_freq = usize::try_from(n)
+        .map_err(|_| PyValueError::new_err(format!("n_freq: expected {expected}, got {n}")))?;
     let (h, g_plant) = (real_array(h, "h")?, real_array(g_plant, "g_plant")?);
     let (h, g) = (signal(&h, "h", 1)?, signal(&g_plant, "g_plant", 1)?);
     let (hd, gd) = (&*h.data, &*g.data);

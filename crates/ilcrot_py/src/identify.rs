@@ -100,17 +100,6 @@ fn vectors<'py>(py: Python<'py>, v: &[Vector3<f64>]) -> PyResult<Bound<'py, PyAr
     PyArray1::from_vec(py, flat).reshape([v.len(), 3])
 }
 
-fn loss(name: &str, parameter: Option<f64>) -> PyResult<Loss> {
-    match name {
-        "squared" => Ok(Loss::Squared),
-        "huber" => Ok(Loss::Huber(parameter.unwrap_or(2.8))),
-        "cauchy" => Ok(Loss::Cauchy(parameter.unwrap_or(2.4))),
-        other => Err(PyValueError::new_err(format!(
-            "loss: expected 'huber', 'cauchy' or 'squared', got {other:?}"
-        ))),
-    }
-}
-
 /// An identified (or nominal) IRISS error model with its uncertainty.
 #[pyclass(frozen, name = "IdentifiedModel", module = "ilcrot._core")]
 pub struct IdentifiedModel {
@@ -351,9 +340,11 @@ impl IdentifiedModel {
 /// Fits the IRISS error model to scans: joints `q` (n, 4), measured tips `tips_mm` (n, 3)
 /// and, with `drift`, their times (n,). See `ilc_core::identify::solve`.
 #[pyfunction]
-#[pyo3(signature = (q, tips_mm, time=None, *, tip_distance_mm=20.0, registration=true,
-    drift=false, loss="huber", loss_parameter=None, prior_scale=3.0, max_iterations=50,
-    tolerance=1e-7, per_axis_noise=true, min_noise_mm=1e-6, start=None))]
+// The model's arguments are required (their defaults are `ilcrot.kinematic.identify`'s);
+// unset solver options take the core's `IdentifyOptions::default`.
+#[pyo3(signature = (q, tips_mm, time=None, *, tip_distance_mm, registration,
+    drift, loss, loss_parameter=None, prior_scale, max_iterations=None,
+    tolerance=None, per_axis_noise=None, min_noise_mm=None, start=None))]
 #[allow(clippy::too_many_arguments)]
 fn identify_iriss<'py>(
     py: Python<'py>,
@@ -366,10 +357,10 @@ fn identify_iriss<'py>(
     loss: &str,
     loss_parameter: Option<f64>,
     prior_scale: f64,
-    max_iterations: usize,
-    tolerance: f64,
-    per_axis_noise: bool,
-    min_noise_mm: f64,
+    max_iterations: Option<usize>,
+    tolerance: Option<f64>,
+    per_axis_noise: Option<bool>,
+    min_noise_mm: Option<f64>,
     start: Option<Vec<f64>>,
 ) -> PyResult<IdentifiedModel> {
     let qs = poses("q", &q)?;
@@ -383,13 +374,14 @@ fn identify_iriss<'py>(
     }
     let t = times(time, qs.len())?;
     let model = ErrorModel::new(tip_distance_mm, registration, drift).map_err(ilc_err)?;
+    let d = IdentifyOptions::default();
     let options = IdentifyOptions {
-        loss: self::loss(loss, loss_parameter)?,
+        loss: Loss::named(loss, loss_parameter).map_err(ilc_err)?,
         prior_scale,
-        max_iterations,
-        tolerance,
-        per_axis_noise,
-        min_noise_mm,
+        max_iterations: max_iterations.unwrap_or(d.max_iterations),
+        tolerance: tolerance.unwrap_or(d.tolerance),
+        per_axis_noise: per_axis_noise.unwrap_or(d.per_axis_noise),
+        min_noise_mm: min_noise_mm.unwrap_or(d.min_noise_mm),
         start,
     };
     let samples: Vec<Sample> = qs
@@ -411,8 +403,7 @@ fn identify_iriss<'py>(
 /// The nominal model before any scan: θ = 0, no information, the prior's covariance, and
 /// `noise_mm` (3,) as the expected noise: what the first design starts from.
 #[pyfunction]
-#[pyo3(signature = (noise_mm, *, tip_distance_mm=20.0, registration=true, drift=false,
-    prior_scale=3.0))]
+#[pyo3(signature = (noise_mm, *, tip_distance_mm, registration, drift, prior_scale))]
 fn nominal_model(
     noise_mm: [f64; 3],
     tip_distance_mm: f64,

@@ -3,49 +3,22 @@
 //! inverse and the table interpolation. Arrays are float64, checked once here; the work runs
 //! with the GIL released. The Python layer (`ilcrot.kinematic`) adds the friendly checks.
 
-use std::borrow::Cow;
-
-use ilc_core::broyden::{contraction, fit_jacobian_correction, SecantCorrected, SecantPair};
+use ilc_core::broyden::{contraction, fit_jacobian_corrections, update_grid_corrected, SecantPair};
 use ilc_core::dls::{dls_inverse, DlsOptions};
 use ilc_core::grid::Axis;
 use ilc_core::interp::{Method, Table};
-use ilc_core::kinematic_ilc::{update_point, PointUpdate, UpdateOptions};
+use ilc_core::kinematic_ilc::UpdateOptions;
 use ilc_core::IlcError;
 use nalgebra::{Matrix3, Vector3, Vector4};
 use numpy::{
     PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyReadonlyArray3, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
-use rayon::prelude::*;
 
+use crate::arrays::{check_finite, row_major, shape_err};
 use crate::errors::ilc_err;
 use crate::kinematics::{jacobian_method, KinematicChain};
-
-/// Row-major values of an array: borrowed when contiguous, copied otherwise.
-fn flat<'a, D: numpy::ndarray::Dimension>(
-    a: &'a numpy::PyReadonlyArray<'_, f64, D>,
-) -> Cow<'a, [f64]> {
-    match a.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
-    }
-}
-
-fn shape_err(name: &str, expected: String, got: &[usize]) -> PyErr {
-    PyValueError::new_err(format!("{name}: expected shape {expected}, got {got:?}"))
-}
-
-fn finite(name: &str, v: &[f64]) -> PyResult<()> {
-    if v.iter().all(|x| x.is_finite()) {
-        Ok(())
-    } else {
-        Err(PyValueError::new_err(format!(
-            "{name}: expected finite values, found NaN or infinity"
-        )))
-    }
-}
 
 fn mat3(v: &[f64]) -> Matrix3<f64> {
     Matrix3::from_row_slice(v)
@@ -131,7 +104,7 @@ impl KinematicUpdate {
 /// nominal model). `correction` (m, 3, 3), if given, is the learned Δ = J* − J_nom per point.
 #[pyfunction]
 #[pyo3(signature = (robot, q, error_mm, learning_gain, central=true, step=None,
-    condition_limit=1e4, damping=1e-2, tolerance_mm=1e-9, max_inner_iterations=50,
+    condition_limit=None, damping=None, tolerance_mm=None, max_inner_iterations=None,
     correction=None))]
 #[allow(clippy::too_many_arguments)]
 fn kinematic_update<'py>(
@@ -142,10 +115,10 @@ fn kinematic_update<'py>(
     learning_gain: f64,
     central: bool,
     step: Option<Vec<f64>>,
-    condition_limit: f64,
-    damping: f64,
-    tolerance_mm: f64,
-    max_inner_iterations: usize,
+    condition_limit: Option<f64>,
+    damping: Option<f64>,
+    tolerance_mm: Option<f64>,
+    max_inner_iterations: Option<usize>,
     correction: Option<PyReadonlyArray3<'py, f64>>,
 ) -> PyResult<KinematicUpdate> {
     let m = q.shape()[0];
@@ -155,55 +128,41 @@ fn kinematic_update<'py>(
     if error_mm.shape() != [m, 3] {
         return Err(shape_err("error_mm", format!("({m}, 3)"), error_mm.shape()));
     }
-    let qv = flat(&q);
-    let ev = flat(&error_mm);
-    finite("q", &qv)?;
-    finite("error_mm", &ev)?;
+    let qv = row_major(&q);
+    let ev = row_major(&error_mm);
+    check_finite("q", &qv)?;
+    check_finite("error_mm", &ev)?;
     let cv = match &correction {
         Some(c) => {
             if c.shape() != [m, 3, 3] {
                 return Err(shape_err("correction", format!("({m}, 3, 3)"), c.shape()));
             }
-            let v = flat(c);
-            finite("correction", &v)?;
+            let v = row_major(c);
+            check_finite("correction", &v)?;
             Some(v)
         }
         None => None,
     };
     let method = jacobian_method(central, step)?;
+    // Unset options take the core's defaults (`UpdateOptions::default`), defined there only.
+    let d = UpdateOptions::default();
     let options = UpdateOptions {
         learning_gain,
         method,
         dls: DlsOptions {
-            condition_limit,
-            max_damping: damping,
+            condition_limit: condition_limit.unwrap_or(d.dls.condition_limit),
+            max_damping: damping.unwrap_or(d.dls.max_damping),
         },
-        tolerance_mm,
-        max_inner_iterations,
+        tolerance_mm: tolerance_mm.unwrap_or(d.tolerance_mm),
+        max_inner_iterations: max_inner_iterations.unwrap_or(d.max_inner_iterations),
     };
     options.validate().map_err(ilc_err)?;
+    let qs: Vec<Vector4<f64>> = qv.chunks_exact(4).map(Vector4::from_row_slice).collect();
+    let es: Vec<Vector3<f64>> = ev.chunks_exact(3).map(Vector3::from_row_slice).collect();
+    let deltas: Option<Vec<Matrix3<f64>>> = cv.map(|c| c.chunks_exact(9).map(mat3).collect());
     let chain = robot.chain();
-    let ups: Vec<PointUpdate> = py
-        .detach(|| {
-            (0..m)
-                .into_par_iter()
-                .map(|i| {
-                    let qi = Vector4::from_row_slice(&qv[4 * i..4 * i + 4]);
-                    let ei = Vector3::from_row_slice(&ev[3 * i..3 * i + 3]);
-                    match &cv {
-                        Some(c) => {
-                            let model = SecantCorrected {
-                                base: chain,
-                                anchor: qi,
-                                delta: mat3(&c[9 * i..9 * i + 9]),
-                            };
-                            update_point(&model, &qi, &ei, &options)
-                        }
-                        None => update_point(chain, &qi, &ei, &options),
-                    }
-                })
-                .collect::<Result<Vec<_>, IlcError>>()
-        })
+    let ups = py
+        .detach(|| update_grid_corrected(chain, &qs, &es, deltas.as_deref(), &options))
         .map_err(ilc_err)?;
     let mut out = KinematicUpdate {
         m,
@@ -260,7 +219,12 @@ fn jacobian_correction<'py>(
         return Err(shape_err("scale", "(3,)".into(), scale.shape()));
     }
     let m = weights.shape()[0];
-    let (dqv, rv, wv, sv) = (flat(&dq), flat(&residual_mm), flat(&weights), flat(&scale));
+    let (dqv, rv, wv, sv) = (
+        row_major(&dq),
+        row_major(&residual_mm),
+        row_major(&weights),
+        row_major(&scale),
+    );
     let pairs: Vec<SecantPair> = (0..p)
         .map(|i| SecantPair {
             dq: Vector3::from_row_slice(&dqv[3 * i..3 * i + 3]),
@@ -270,18 +234,7 @@ fn jacobian_correction<'py>(
     let s = Vector3::from_row_slice(&sv);
     let deltas = py
         .detach(|| {
-            (0..m)
-                .into_par_iter()
-                .map(|g| {
-                    fit_jacobian_correction(
-                        &pairs,
-                        &wv[g * p..(g + 1) * p],
-                        &s,
-                        regularization_mm2,
-                        excitation_floor_mm2,
-                    )
-                })
-                .collect::<Result<Vec<_>, IlcError>>()
+            fit_jacobian_corrections(m, &pairs, &wv, &s, regularization_mm2, excitation_floor_mm2)
         })
         .map_err(ilc_err)?;
     let mut out = Vec::with_capacity(9 * m);
@@ -305,7 +258,7 @@ fn convergence_contraction<'py>(
     if gain.shape() != [m, 3, 3] {
         return Err(shape_err("gain", format!("({m}, 3, 3)"), gain.shape()));
     }
-    let (jv, gv) = (flat(&j_star), flat(&gain));
+    let (jv, gv) = (row_major(&j_star), row_major(&gain));
     let out = (0..m)
         .map(|i| contraction(&mat3(&jv[9 * i..9 * i + 9]), &mat3(&gv[9 * i..9 * i + 9])))
         .collect::<Result<Vec<_>, IlcError>>()
@@ -316,13 +269,13 @@ fn convergence_contraction<'py>(
 /// Damped least-squares inverses of `j` (m, 3, 3): (inverse (m, 3, 3), condition (m,),
 /// damping (m,)).
 #[pyfunction]
-#[pyo3(signature = (j, condition_limit=1e4, damping=1e-2))]
+#[pyo3(signature = (j, condition_limit=None, damping=None))]
 #[allow(clippy::type_complexity)]
 fn dls_inverse_batch<'py>(
     py: Python<'py>,
     j: PyReadonlyArray3<'py, f64>,
-    condition_limit: f64,
-    damping: f64,
+    condition_limit: Option<f64>,
+    damping: Option<f64>,
 ) -> PyResult<(
     Bound<'py, PyArray3<f64>>,
     Bound<'py, PyArray1<f64>>,
@@ -332,10 +285,11 @@ fn dls_inverse_batch<'py>(
     if j.shape()[1..] != [3, 3] {
         return Err(shape_err("j", "(m, 3, 3)".into(), j.shape()));
     }
-    let jv = flat(&j);
+    let jv = row_major(&j);
+    let d = DlsOptions::default();
     let opts = DlsOptions {
-        condition_limit,
-        max_damping: damping,
+        condition_limit: condition_limit.unwrap_or(d.condition_limit),
+        max_damping: damping.unwrap_or(d.max_damping),
     };
     let res = (0..m)
         .map(|i| dls_inverse(&mat3(&jv[9 * i..9 * i + 9]), &opts))
@@ -376,8 +330,8 @@ fn interpolate_table<'py>(
     }
     let depth = Axis::new("depth_mm", depth_nodes_mm).map_err(ilc_err)?;
     let roll = Axis::new("roll_rad", roll_nodes_rad).map_err(ilc_err)?;
-    let table = Table::new(depth, roll, c, flat(&values).into_owned()).map_err(ilc_err)?;
-    let (d, r) = (flat(&depth_mm), flat(&roll_rad));
+    let table = Table::new(depth, roll, c, row_major(&values).into_owned()).map_err(ilc_err)?;
+    let (d, r) = (row_major(&depth_mm), row_major(&roll_rad));
     let method = if hermite {
         Method::Hermite
     } else {

@@ -19,15 +19,8 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+use crate::arrays::row_major;
 use crate::errors::ilc_err;
-
-/// Row-major values of a 2-D array: borrowed when contiguous, copied otherwise.
-fn rows<'a>(a: &'a PyReadonlyArray2<'_, f64>) -> Cow<'a, [f64]> {
-    match a.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(a.as_array().iter().copied().collect()),
-    }
-}
 
 fn kind(code: &str, i: usize) -> PyResult<JointKind> {
     match code {
@@ -49,7 +42,7 @@ fn transform(
             a.shape()
         )));
     }
-    rigid_from_row_major(name, &rows(a)).map_err(ilc_err)
+    rigid_from_row_major(name, &row_major(a)).map_err(ilc_err)
 }
 
 fn transforms(
@@ -92,7 +85,7 @@ impl KinematicChain {
                 shape[0], shape[1]
             )));
         }
-        Ok((shape[0], rows(q)))
+        Ok((shape[0], row_major(q)))
     }
 
     fn method(&self, central: bool, step: Option<Vec<f64>>) -> PyResult<JacobianMethod> {

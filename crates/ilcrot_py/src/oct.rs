@@ -4,36 +4,13 @@
 //! of a dense buffer (C order, Fortran order, the (x, y, z) view of Thorlabs' Z-fastest data)
 //! is borrowed without a copy; anything else (negative or gapped strides) is copied once.
 
-use crate::errors::oct_err;
+use crate::errors::{oct_err, DegenerateFit, ToolNotFound};
 use numpy::ndarray::{Array2, ArrayView3};
 use numpy::{Element, IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2, PyReadonlyArray3};
 use oct_geom::{OctError, Samples};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use std::collections::HashMap;
-
-pyo3::create_exception!(
-    ilcrot.oct,
-    ToolNotFound,
-    PyValueError,
-    "No tool is visible in the volume, or what was found is implausible (a ValueError): the message says why."
-);
-
-pyo3::create_exception!(
-    ilcrot.oct,
-    DegenerateFit,
-    PyValueError,
-    "The points do not determine a cylinder (collinear, planar, or an arc too flat); a ValueError."
-);
-
-/// Maps core errors, sending `ToolNotFound` and `Degenerate` to their own exceptions.
-fn err(e: OctError) -> PyErr {
-    match e {
-        OctError::ToolNotFound { .. } => ToolNotFound::new_err(e.to_string()),
-        OctError::Degenerate { .. } => DegenerateFit::new_err(e.to_string()),
-        other => oct_err(other),
-    }
-}
 
 /// Sample types a volume may arrive in without a conversion.
 trait Sample: Element + Copy {
@@ -127,8 +104,8 @@ fn with_volume<T: Sample, R>(
     for (p, &d) in perm.iter().enumerate() {
         axis_strides[d] = c_strides[p];
     }
-    let view =
-        oct_geom::VolumeView::of(T::samples(data), shape, axis_strides, voxel_um).map_err(err)?;
+    let view = oct_geom::VolumeView::of(T::samples(data), shape, axis_strides, voxel_um)
+        .map_err(oct_err)?;
     Ok(f(&view))
 }
 
@@ -363,7 +340,7 @@ fn oct_extract_tip(
             "volume: expected a 3-D float32, uint8 or uint16 array",
         ));
     };
-    res.map(PyTipResult).map_err(err)
+    res.map(PyTipResult).map_err(oct_err)
 }
 
 /// Robust cylinder fit of points (N, 3).
@@ -382,7 +359,7 @@ fn oct_fit_cylinder(
     };
     py.detach(|| oct_geom::fit_cylinder(&pts, &opts))
         .map(PyCylinder)
-        .map_err(err)
+        .map_err(oct_err)
 }
 
 /// PCA of points (N, 3): (mean (3,), axes (3, 3) rows by falling variance, variances (3,)).
@@ -397,7 +374,7 @@ fn oct_pca<'py>(
     Bound<'py, PyArray1<f64>>,
 )> {
     let pts = points_of(&points, "points")?;
-    let p = oct_geom::pca(&pts).map_err(err)?;
+    let p = oct_geom::pca(&pts).map_err(oct_err)?;
     let axes = Array2::from_shape_fn((3, 3), |(i, j)| p.axes[(i, j)]);
     Ok((
         PyArray1::from_slice(py, p.mean.as_slice()),
@@ -418,7 +395,7 @@ fn oct_register(
             inner,
             src_scale: 1.0,
         })
-        .map_err(err)
+        .map_err(oct_err)
 }
 
 /// OCT-to-robot registration: `p_mm ~ 1e-3 * p_um @ R.T + t_mm`.
@@ -436,66 +413,7 @@ fn oct_register_oct_to_robot(
             inner,
             src_scale: 1e-3,
         })
-        .map_err(|e| err(renamed(e, &[("src", "points_um"), ("dst", "points_mm")])))
-}
-
-/// The forward model's parameters from `params` (name -> value, every name known).
-fn scan_model(
-    shape: [usize; 3],
-    voxel_um: [f64; 3],
-    seed: u64,
-    params: &HashMap<String, f64>,
-) -> PyResult<oct_geom::ScanModel> {
-    let mut m = oct_geom::ScanModel::new(shape, voxel_um, seed);
-    for (k, &v) in params {
-        let (b, a, t) = (&mut m.beam, &mut m.artefacts, &mut m.tissue);
-        match k.as_str() {
-            // the tool's geometry, read by the caller
-            "radius_um" | "shaft_radius_um" | "free_length_um" | "bevel_deg" | "bevel_roll_deg" => {
-            }
-            "tissue_gain" => m.tissue_gain = v,
-            "tool_gain" => m.tool_gain = v,
-            "tissue_surface_um" => t.surface_um = v,
-            "noise_floor_db" => m.noise_floor_db = v,
-            "tool_db" => m.tool_db = v,
-            "shaft_db" => m.shaft_db = v,
-            "tissue_db" => m.tissue_db = v,
-            "center_nm" => m.center_nm = v,
-            "bandwidth_nm" => m.bandwidth_nm = v,
-            "tool_diffuse_fraction" => m.tool_diffuse_fraction = v,
-            "tool_lobe_deg" => m.tool_lobe_deg = v,
-            "curvature_radius_um" => t.curvature_radius_um = v,
-            "attenuation_per_mm" => t.attenuation_per_um = v * 1e-3,
-            "lateral_fwhm_um" => b.lateral_fwhm_um = v,
-            "axial_fwhm_um" => b.axial_fwhm_um = Some(v),
-            "medium_index" => b.medium_index = v,
-            "retina_index" => b.retina_index = v,
-            "fan_x_per_mm" => b.fan_per_mm[0] = v,
-            "fan_y_per_mm" => b.fan_per_mm[1] = v,
-            "zero_delay_um" => a.zero_delay_um = v,
-            "full_scale_db" => a.full_scale_db = v,
-            "dc_db" => a.dc_db = v,
-            "dc_delay_um" => a.dc_delay_um = v,
-            "saturated_um" => a.saturated_um = v,
-            "mirror_fraction" => a.mirror_fraction = v,
-            "streak_db" => a.streak_db = v,
-            "falloff_db_per_mm" => a.falloff_db_per_mm = v,
-            "jitter_um" => a.jitter_um = v,
-            "lateral_jitter_um" => a.lateral_jitter_um = v,
-            "jitter_correlation" => a.jitter_correlation = v,
-            "window_low_db" => a.window_low_db = v,
-            other => {
-                return Err(PyValueError::new_err(format!(
-                    "params: unknown forward-model parameter {other:?}"
-                )))
-            }
-        }
-    }
-    if !params.contains_key("tissue_surface_um") {
-        // 60 % of the depth range, geometric (the image's depth is optical).
-        m.tissue.surface_um = 0.6 * shape[2] as f64 * voxel_um[2] / m.beam.medium_index.max(1.0);
-    }
-    Ok(m)
+        .map_err(|e| oct_err(renamed(e, &[("src", "points_um"), ("dst", "points_mm")])))
 }
 
 /// Renders a tool volume: dB as float32, or 8-bit log intensity, shape (nx, ny, nz). See
@@ -513,36 +431,12 @@ fn oct_simulate_volume<'py>(
     params: HashMap<String, f64>,
     as_uint8: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    // The core's own check multiplies the sizes unchecked (it wraps for sizes near 2^64).
-    let voxels = shape
-        .iter()
-        .try_fold(1usize, |acc, &n| acc.checked_mul(n))
-        .filter(|v| (1..=1 << 31).contains(v));
-    if voxels.is_none() {
-        return Err(PyValueError::new_err(format!(
-            "shape: expected three positive sizes of at most 2^31 voxels in all, got {shape:?}"
-        )));
-    }
-    let model = scan_model(shape, voxel_um, seed, &params)?;
-    let get = |k: &str, d: f64| params.get(k).copied().unwrap_or(d);
-    let extent: f64 = (0..3)
-        .map(|d| (shape[d] as f64 * voxel_um[d]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    let length = 2.0 * extent + 1000.0;
-    let needle = oct_geom::Needle {
-        tip_um,
-        axis,
-        radius_um: get("radius_um", 150.0),
-        bevel_deg: get("bevel_deg", 90.0),
-        bevel_roll_deg: get("bevel_roll_deg", 0.0),
-        shaft_length_um: length.max(get("free_length_um", 0.0) + 1000.0),
-        shaft_radius_um: get("shaft_radius_um", 0.0),
-        free_length_um: get("free_length_um", length),
-    };
+    let named: Vec<(&str, f64)> = params.iter().map(|(k, &v)| (k.as_str(), v)).collect();
+    let model = oct_geom::ScanModel::from_params(shape, voxel_um, seed, &named).map_err(oct_err)?;
+    let needle = oct_geom::needle_in_volume(tip_um, axis, shape, voxel_um, &named);
     let data = py
         .detach(|| oct_geom::simulate(&needle, &model))
-        .map_err(err)?;
+        .map_err(oct_err)?;
     let dims = (shape[0], shape[1], shape[2]);
     let bad_shape = |e: numpy::ndarray::ShapeError| PyValueError::new_err(format!("shape: {e}"));
     if as_uint8 {

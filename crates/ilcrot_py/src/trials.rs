@@ -4,38 +4,22 @@
 
 use std::borrow::Cow;
 
-use insertion::{eye_from_row, simulate, simulate_all, InsertionError, Path, Procedure};
+use insertion::{eye_from_row, simulate, simulate_all, Path, Procedure};
 use insertion::{EYE_COLUMNS, METRICS, MODES, TRACE};
 use numpy::{
     PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2,
     PyReadonlyArray3, PyUntypedArrayMethods,
 };
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+
+use crate::arrays::{row_major, shape_err};
+use crate::errors::insertion_err;
 
 /// Mode codes (eyes, paths) and metrics (eyes, paths, metrics).
 type RunOut<'py> = (Bound<'py, PyArray2<i64>>, Bound<'py, PyArray3<f64>>);
 /// Mode code, metrics (m,) and trace (n, columns).
 type TraceOut<'py> = (i64, Bound<'py, PyArray1<f64>>, Bound<'py, PyArray2<f64>>);
-
-fn err(e: InsertionError) -> PyErr {
-    PyValueError::new_err(e.to_string())
-}
-
-fn shape_err(name: &str, expected: String, got: &[usize]) -> PyErr {
-    PyValueError::new_err(format!("{name}: expected shape {expected}, got {got:?}"))
-}
-
-/// The array's values in C order, borrowed when they already are.
-fn values<'a, D: numpy::ndarray::Dimension>(
-    a: &'a numpy::PyReadonlyArray<'_, f64, D>,
-) -> Cow<'a, [f64]> {
-    match a.as_slice() {
-        Ok(s) if a.is_c_contiguous() => Cow::Borrowed(s),
-        _ => Cow::Owned(a.as_array().iter().copied().collect()),
-    }
-}
 
 /// The column names of eye rows, outcome metrics, modes (by code) and trace rows.
 #[pyfunction]
@@ -119,24 +103,24 @@ fn insertion_run<'py>(
         stop_latency_s,
         overtravel_um,
     };
-    let rows = values(&eyes);
+    let rows = row_major(&eyes);
     let eyes = rows
         .chunks(ncol.max(1))
         .take(ne)
         .map(|r| eye_from_row(r, tip_radius_um))
         .collect::<Result<Vec<_>, _>>()
-        .map_err(err)?;
+        .map_err(insertion_err)?;
     let data = Paths {
         n,
-        axial: values(&axial_um),
-        commanded: values(&commanded_um),
-        lateral: values(&lateral_um),
-        roll: values(&roll_rate_rad_s),
+        axial: row_major(&axial_um),
+        commanded: row_major(&commanded_um),
+        lateral: row_major(&lateral_um),
+        roll: row_major(&roll_rate_rad_s),
     };
     let paths: Vec<Path<'_>> = (0..np).map(|i| data.path(i, dt_s)).collect();
     let out = py
         .detach(|| simulate_all(&eyes, &paths, &procedure))
-        .map_err(err)?;
+        .map_err(insertion_err)?;
     let codes: Vec<i64> = out.iter().map(|o| o.mode as i64).collect();
     let metrics: Vec<f64> = out.iter().flat_map(|o| o.metrics()).collect();
     Ok((
@@ -184,12 +168,12 @@ fn insertion_trace<'py>(
         stop_latency_s,
         overtravel_um,
     };
-    let e = eye_from_row(&values(&eye), tip_radius_um).map_err(err)?;
+    let e = eye_from_row(&row_major(&eye), tip_radius_um).map_err(insertion_err)?;
     let (a, c, l, r) = (
-        values(&axial_um),
-        values(&commanded_um),
-        values(&lateral_um),
-        values(&roll_rate_rad_s),
+        row_major(&axial_um),
+        row_major(&commanded_um),
+        row_major(&lateral_um),
+        row_major(&roll_rate_rad_s),
     );
     let path = Path {
         dt_s,
@@ -201,7 +185,7 @@ fn insertion_trace<'py>(
     let mut rows = Vec::with_capacity(n);
     let out = py
         .detach(|| simulate(&e, &procedure, &path, Some(&mut rows)))
-        .map_err(err)?;
+        .map_err(insertion_err)?;
     let flat: Vec<f64> = rows.iter().flatten().copied().collect();
     let nrows = rows.len();
     Ok((

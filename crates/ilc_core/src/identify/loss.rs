@@ -15,7 +15,29 @@ pub enum Loss {
     Cauchy(f64),
 }
 
+/// Huber's default `k`: the 95 % quantile of the norm of a 3-D standard normal.
+pub const HUBER_K: f64 = 2.8;
+/// Cauchy's default `c`: the same 95 % efficiency on Gaussian scans as [`HUBER_K`].
+pub const CAUCHY_C: f64 = 2.4;
+
 impl Loss {
+    /// The loss called `name` (`"squared"`, `"huber"`, `"cauchy"`) with `parameter` (`k` or
+    /// `c`), or its default ([`HUBER_K`], [`CAUCHY_C`]) when None.
+    ///
+    /// # Errors
+    /// [`IlcError::Value`] naming `loss` for another name.
+    pub fn named(name: &str, parameter: Option<f64>) -> Result<Self> {
+        match name {
+            "squared" => Ok(Loss::Squared),
+            "huber" => Ok(Loss::Huber(parameter.unwrap_or(HUBER_K))),
+            "cauchy" => Ok(Loss::Cauchy(parameter.unwrap_or(CAUCHY_C))),
+            other => Err(IlcError::Value {
+                name: "loss",
+                reason: format!("expected 'huber', 'cauchy' or 'squared', got {other:?}"),
+            }),
+        }
+    }
+
     pub(crate) fn check(&self) -> Result<()> {
         match *self {
             Loss::Squared => Ok(()),

@@ -51,7 +51,7 @@ pub struct IdentifyOptions {
 impl Default for IdentifyOptions {
     fn default() -> Self {
         Self {
-            loss: Loss::Huber(2.8),
+            loss: Loss::Huber(super::loss::HUBER_K),
             prior_scale: 3.0,
             max_iterations: 50,
             tolerance: 1e-7,
