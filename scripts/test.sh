@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Runs every test of ilcrot on a fresh clone: formatting and lints, the Rust cores' tests
 # (cargo test needs no Python), the Python package (built by maturin through pip), its stubs,
-# its types, and pytest. Each step prints its name and, when it ends, its time. Benchmarks are
-# separate: see BENCHMARKS.md.
+# its types (stubtest, mypy --strict), and pytest. Each step prints its name and, when it
+# ends, its time. Benchmarks are separate: see BENCHMARKS.md.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export PIP_DISABLE_PIP_VERSION_CHECK=1
@@ -37,6 +37,9 @@ cargo test --quiet
 
 step "mypy.stubtest ilcrot._core"
 python3 -m mypy.stubtest ilcrot._core
+
+step "mypy --strict python/ilcrot"
+python3 -m mypy --strict python/ilcrot
 
 step "pytest"
 python3 -m pytest -q

@@ -14,16 +14,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import sys
 import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
-try:  # Python >= 3.11
+if sys.version_info >= (3, 11):
     import tomllib
-except ModuleNotFoundError:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib  # type: ignore[no-redef]
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
 
 __all__ = ["ConfigError", "Source", "param", "from_dict", "to_dict", "to_toml", "load_toml", "replace", "sources"]
 
@@ -128,7 +129,7 @@ def _coerce(key: str, tp: Any, value: Any, meta: Mapping[str, Any], base: Any = 
         if value not in allowed or isinstance(value, bool) != any(isinstance(a, bool) for a in allowed if a == value):
             raise ConfigError(f"{key}: expected one of {', '.join(map(repr, allowed))}, got {value!r}")
         return value
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
         if not isinstance(value, Mapping):

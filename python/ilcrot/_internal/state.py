@@ -145,7 +145,8 @@ class StateStore:
         except (TypeError, ValueError) as exc:
             raise type(exc)(f"meta: expected JSON-ready values ({exc})") from exc
         payload["meta"] = np.frombuffer(meta_json.encode(), dtype=np.uint8)
-        np.savez(buf, **payload)
+        # numpy's stub types **kwds against its allow_pickle keyword; every value is an array.
+        np.savez(buf, **payload)  # type: ignore[arg-type]
         data = buf.getvalue()
         name = f"iter_{int(iteration):04d}.npz"
         path = self.directory / name

@@ -15,6 +15,7 @@ import argparse
 import importlib
 import sys
 from collections.abc import Sequence
+from types import ModuleType
 
 from ilcrot._core import __version__
 
@@ -32,7 +33,7 @@ COMMANDS: dict[str, str] = {
 }
 
 
-def _load(name: str):  # noqa: ANN202 - returns a module
+def _load(name: str) -> ModuleType:
     return importlib.import_module(f"ilcrot.cli.{COMMANDS[name]}")
 
 

@@ -236,7 +236,7 @@ def run_budget(
         for alg, (ka, da) in algos.items():
             jobs.setdefault((kk[0], kk[1], alg), (_kinematic_task, (sc, ka)))
             jobs.setdefault((dk[0], dk[1], alg), (_dynamic_task, (sc, q_ref, da)))
-    means_jobs = {("mean", m, "kinematic"): (_kinematic_task, (base, base.kinematic.algorithm.without(m))) for m in KINEMATIC_MEANS}
+    means_jobs: dict[tuple[str, str, str], tuple[Callable[..., Outcome], tuple[Any, ...]]] = {("mean", m, "kinematic"): (_kinematic_task, (base, base.kinematic.algorithm.without(m))) for m in KINEMATIC_MEANS}
     means_jobs.update({("mean", m, "dynamic"): (_dynamic_task, (base, q_ref, _dynamic_without(base.dynamic.algorithm, m)))
                        for m in DYNAMIC_MEANS})
     outcomes = _execute({**jobs, **means_jobs}, workers or base.budget.workers, progress)

@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from ilcrot.experiments.budget import Budget  # noqa: E402
@@ -17,7 +18,7 @@ from ilcrot.experiments.budget import Budget  # noqa: E402
 __all__ = ["budget_bars"]
 
 
-def _panel(ax: plt.Axes, labels: list[str], paper: list[float], ilcrot: list[float], unit: str, paper_ref: float | None) -> None:
+def _panel(ax: Axes, labels: list[str], paper: list[float], ilcrot: list[float], unit: str, paper_ref: float | None) -> None:
     y = np.arange(len(labels))
     ax.barh(y - 0.2, paper, height=0.4, color="0.55", label="paper's algorithm")
     ax.barh(y + 0.2, ilcrot, height=0.4, color="C0", label="ilcrot")

@@ -116,13 +116,14 @@ def _repeatability_um(paths: list[NDArray[np.float64]]) -> float:
     return float(np.sqrt(np.mean(np.sum(np.var(stack, axis=0, ddof=1), axis=1))))
 
 
-def _tool_points(volume: NDArray[np.float32], voxel_um: NDArray[np.float64], found: Any) -> NDArray[np.float64]:
+def _tool_points(volume: NDArray[np.float32] | NDArray[np.uint8], voxel_um: NDArray[np.float64], found: Any) -> NDArray[np.float64]:
     """The strong echoes within 1.5 radii of the fitted centre line, behind the tip, µm."""
     pts = np.argwhere(volume >= found.threshold) * voxel_um
     rel = pts - np.asarray(found.tip_um)
     along = rel @ np.asarray(found.axis)
     radial = np.linalg.norm(rel - along[:, None] * np.asarray(found.axis), axis=1)
-    return pts[(radial <= 1.5 * found.radius_um) & (along <= voxel_um.max())]
+    kept: NDArray[np.float64] = pts[(radial <= 1.5 * found.radius_um) & (along <= voxel_um.max())]
+    return kept
 
 
 def _fig5(runs: _Runs, path: Path) -> dict[str, Any]:

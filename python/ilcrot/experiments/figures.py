@@ -17,8 +17,9 @@ function                  what it shows                                         
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -32,7 +33,7 @@ from ilcrot._internal.validate import real_array  # noqa: E402
 
 __all__ = ["tip_paths", "rms_per_iteration", "tool_in_volume", "fast_trajectory", "dynamic_joints"]
 
-_REPEAT_COLOURS = plt.get_cmap("tab10").colors
+_REPEAT_COLOURS = [plt.get_cmap("tab10")(i) for i in range(10)]  # its ten colours, RGBA
 
 
 def _save(fig: Figure, path: str | Path | None) -> Figure:
@@ -56,7 +57,7 @@ def _paths(name: str, paths: Sequence[ArrayLike]) -> list[np.ndarray]:
     return out
 
 
-def _path3d(ax, paths: list[np.ndarray], title: str, unit: str) -> None:  # noqa: ANN001
+def _path3d(ax: Any, paths: list[np.ndarray], title: str, unit: str) -> None:  # a 3-D Axes
     for i, p in enumerate(paths):
         ax.plot(p[:, 0], p[:, 1], p[:, 2], color=_REPEAT_COLOURS[i % 10], lw=1.2, label=f"run {i + 1}")
         ax.scatter(*p[0], color=_REPEAT_COLOURS[i % 10], s=12, marker="o")
@@ -135,7 +136,7 @@ def rms_per_iteration(
     paper: tuple[float, float] | None = (850.0, 25.0),
     threshold_um: float | None = 30.0,
     label: str = "ilcrot (simulation)",
-    extra: dict[str, ArrayLike] | None = None,
+    extra: Mapping[str, ArrayLike] | None = None,
     path: str | Path | None = None,
 ) -> Figure:
     """RMS tip error per kinematic-ILC iteration (paper Fig. 7); index 0 = before learning.

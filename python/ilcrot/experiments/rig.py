@@ -54,7 +54,8 @@ def switch_off(obj: T, sources: tuple[str, ...] | list[str] | set[str] | frozens
     unknown = [n for n in names if n not in known]
     if unknown:
         raise ValueError(f"sources: unknown error source(s) {unknown}; this rig has {sorted(known)}")
-    return _switch(obj, names)
+    out: T = _switch(obj, names)
+    return out
 
 
 def _switch(obj: Any, names: tuple[str, ...]) -> Any:
@@ -79,4 +80,5 @@ def only_sources(obj: T, sources: tuple[str, ...] | list[str]) -> T:
     unknown = [n for n in keep if n not in known]
     if unknown:
         raise ValueError(f"sources: unknown error source(s) {sorted(unknown)}; this rig has {sorted(known)}")
-    return _switch(obj, tuple(n for n in known if n not in keep))
+    out: T = _switch(obj, tuple(n for n in known if n not in keep))
+    return out

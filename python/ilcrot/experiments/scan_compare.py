@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any, TextIO
+from typing import Any, Literal, TextIO
 
 import numpy as np
 
@@ -46,8 +46,10 @@ def compare_on_rig(sc: Scenario, paper: KinematicOutcome, ilcrot: KinematicOutco
     grid = paper.run.grid
     d, r = np.asarray(grid.depth_mm), midpoints(grid.roll_rad)
     off = {}
-    for name, table, method in (("bilinear", paper.run.table(), "bilinear"), ("hermite", paper.run.table(), "hermite"),
-                                ("model", ours.run.model_table(), "bilinear")):  # type: ignore[attr-defined]
+    cases: tuple[tuple[str, Any, Literal["bilinear", "hermite"]], ...] = (
+        ("bilinear", paper.run.table(), "bilinear"), ("hermite", paper.run.table(), "hermite"),
+        ("model", ours.run.model_table(), "bilinear"))  # type: ignore[attr-defined]
+    for name, table, method in cases:
         off[name] = round(float(np.sqrt(np.mean(offgrid_errors(table, truth, d, r, method) ** 2))), 4)
     return {
         "curves": {k: c.as_dict() for k, c in curves.items()},

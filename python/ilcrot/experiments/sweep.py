@@ -87,10 +87,11 @@ def run_sweep(
             from distributed import Client, as_completed as dask_completed
         except ImportError as exc:  # pragma: no cover - depends on the optional extra
             raise ImportError('scheduler: dask.distributed is not installed; pip install "ilcrot[dask]"') from exc
-        with Client(scheduler) as client:
+        # distributed ships no type hints for these two
+        with Client(scheduler) as client:  # type: ignore[no-untyped-call]
             futures = client.map(task, seeds, pure=False)
             seed_of = {f.key: s for f, s in zip(futures, seeds)}
-            for future in dask_completed(futures):
+            for future in dask_completed(futures):  # type: ignore[no-untyped-call]
                 s = seed_of[future.key]
                 results[s] = _check_row(s, future.result())
                 _progress(len(results), len(seeds), progress)

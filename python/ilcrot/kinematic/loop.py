@@ -129,10 +129,10 @@ class KinematicILC:
         if resume and state is not None:
             k_max = self.algorithm.max_updates if iterations is None else iterations
             history = load_rounds(state, max(k_max, 0), self.problem.grid.shape, self.problem.sensor)
-        ws = KinematicWorkspace(self.problem, self.algorithm, self.safety, history, obs)
+        workspace = KinematicWorkspace(self.problem, self.algorithm, self.safety, history, obs)
         if history is not None and progress is not None and state is not None:
             print(f"kinematic ILC: resumed from {state.directory} after iteration {len(history.q) - 1}", file=progress)
-        return ws
+        return workspace
 
     def run(self, iterations: int | None = None, *, progress: TextIO | None = None, state: StateStore | None = None,
             resume: bool = False) -> KinematicRun:

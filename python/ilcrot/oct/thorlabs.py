@@ -223,8 +223,8 @@ def read_oct(
             raise type(exc)(exc.errno, f"{p}: cannot read the archive: {exc.strerror}") from exc
 
 
-def write_oct(path: str | os.PathLike[str], volume: NDArray[np.float32], voxel_um: tuple[float, float, float], separator: str) -> None:
-    """Write an (x, y, z) float32 volume as ``Header.xml`` + ``data<sep>Intensity.data``."""
+def write_oct(path: str | os.PathLike[str], volume: NDArray[np.float32] | NDArray[np.uint8] | NDArray[np.uint16], voxel_um: tuple[float, float, float], separator: str) -> None:
+    """Write an (x, y, z) volume (float32, or 8/16-bit samples written as float32) as ``Header.xml`` + ``data<sep>Intensity.data``."""
     nx, ny, nz = volume.shape
     member = f"data{separator}Intensity.data"
     root = ET.Element("Ocity")
