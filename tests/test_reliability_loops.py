@@ -4,8 +4,8 @@ warning turned error, or a run that silently learned from garbage (see tests/_re
 
 The hardware seam is user code, so every kind of wrong answer of ``TipSensor.measure(q)`` and
 ``JointServo.run(u)`` is tried, from the first call or later in the run (tests/_loops.py).
-Exceptions raised by that code itself propagate unchanged. Kinematic-loop findings not fixed
-yet (kinematic.py is being rewritten) are strict xfails named after RELIABILITY.md's L-numbers.
+Exceptions raised by that code itself propagate unchanged. Every finding of RELIABILITY.md's
+L-list is fixed; its case here is an ordinary test.
 """
 
 from __future__ import annotations

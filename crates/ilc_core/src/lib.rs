@@ -14,7 +14,7 @@ pub mod error;
 
 pub use error::IlcError;
 
-// --- kinematics (issue 2): serial chains, DH, Jacobians, the IRISS model -------------------
+// --- kinematics: serial chains, DH, Jacobians, the IRISS model ----------------------------
 pub mod batch;
 pub mod chain;
 pub mod dh;
@@ -28,7 +28,7 @@ pub use dh::{DhConvention, DhLink};
 pub use iriss::{IrissErrors, IRISS_HOME, IRISS_TIP_DISTANCE_MM};
 pub use jacobian::{JacobianMethod, Step};
 
-// --- kinematic ILC (issue 4): update, DLS, learned Jacobian, grid and interpolation -------
+// --- kinematic ILC: update, DLS, learned Jacobian, grid and interpolation ----------------
 pub mod broyden;
 pub mod dls;
 pub mod grid;
@@ -42,7 +42,7 @@ pub use kinematic_ilc::TipModel;
 // --- identification: the error model from the scans, optimal design, table uncertainty ---
 pub mod identify;
 
-// --- dynamic ILC (issue 5): FIR identification, filters, updates, certificate ------------
+// --- dynamic ILC: FIR identification, filters, updates, certificate ---------------------
 pub mod butterworth;
 pub mod certificate;
 pub mod dynamic_ilc;

@@ -1,4 +1,4 @@
-"""``ilcrot faults``: the fault-injection campaign (issue 7): seeded kinematic-ILC runs with
+"""``ilcrot faults``: the fault-injection campaign: seeded kinematic-ILC runs with
 faults, each beside its clean twin, judged for safety and recovery; a table, a summary and
 three figures."""
 

@@ -1,5 +1,5 @@
 """Fault-injection campaign: many seeded kinematic-ILC runs with faults, each beside its
-fault-free twin, checked for safety and recovery (issue 7; ``ilcrot faults``).
+fault-free twin, checked for safety and recovery (``ilcrot faults``).
 
 Run ``n`` takes fault kind ``KINDS[n % 6]`` (:mod:`ilcrot.experiments.fault_scenarios`), a true robot
 ``IrissErrors.random(seed)`` (peaks 0.2-1 mm) and a measurement-noise seed, and runs the

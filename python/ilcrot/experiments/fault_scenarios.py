@@ -1,4 +1,4 @@
-"""The named fault kinds a fault-injection campaign draws from (issue 7, item 3).
+"""The named fault kinds a fault-injection campaign draws from.
 
 Each kind is a function ``seed -> (FaultPlan, home override or None)``: the plan for an
 :class:`ilcrot.sim.faults.FaultySensor` (its random parameters drawn from the seed) and, for the
