@@ -92,7 +92,7 @@ class JointServo(Protocol):
     ``run(u)`` takes commands of shape (n_joints, n_samples) at the servo's sampling rate
     (rad / mm) and returns the measured joint trajectories of the same shape. The dynamic ILC
     hands it a copy (it may write into ``u``), copies and checks the answer
-    (:func:`ilcrot.dynamic.checks.servo_output`: real, finite, ``u``'s shape), and lets the
+    (:func:`servo_output`: real, finite, ``u``'s shape), and lets the
     servo's own exceptions through unchanged.
     """
 

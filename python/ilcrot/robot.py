@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot import _core
+from ilcrot._internal.validate import real as _real
+from ilcrot._internal.validate import reals
 
 __all__ = ["IRISS_HOME", "IRISS_JOINT_MAX", "IRISS_JOINT_MIN", "IRISS_TIP_DISTANCE_MM", "IrissErrors", "Robot"]
 
@@ -67,20 +69,6 @@ _RANDOM_SIGMA: dict[str, tuple[float, ...]] = {
     "tool_tip_offset_mm": (0.15, 0.15),
     "tool_tilt_rad": (0.01, 0.01),
 }
-
-
-def _float_tuple(name: str, value: Any, length: int) -> tuple[float, ...]:
-    try:
-        arr = np.asarray(value)
-    except ValueError as exc:  # ragged nesting such as [0.0, [0.0]]
-        raise ValueError(f"{name}: expected {length} real numbers, got {value!r}") from exc
-    if arr.dtype.kind not in "iuf":
-        raise TypeError(f"{name}: expected real numbers, got {arr.dtype} ({value!r})")
-    if arr.shape != (length,):
-        raise ValueError(f"{name}: expected {length} values, got shape {arr.shape}")
-    if not np.isfinite(arr).all():
-        raise ValueError(f"{name}: expected finite values, got {value!r}")
-    return tuple(float(v) for v in arr)
 
 
 @dataclass(frozen=True)
@@ -136,7 +124,7 @@ class IrissErrors:
                 object.__setattr__(self, f.name, float(value))
             else:
                 n = len(_RANDOM_SIGMA[f.name])
-                object.__setattr__(self, f.name, _float_tuple(f.name, value, n))
+                object.__setattr__(self, f.name, reals(f.name, value, n))
 
     @classmethod
     def zero(cls) -> IrissErrors:
@@ -203,14 +191,6 @@ def _asarray(name: str, value: Any) -> NDArray[Any]:
         return np.asarray(value)
     except ValueError as exc:
         raise ValueError(f"{name}: expected a rectangular array of real numbers ({exc})") from exc
-
-
-def _real(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
-        raise TypeError(f"{name}: expected a real number, got {type(value).__name__} {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    return float(value)
 
 
 def _transform(name: str, value: Any) -> NDArray[np.float64]:

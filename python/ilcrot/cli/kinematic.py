@@ -115,7 +115,6 @@ def run(args: argparse.Namespace) -> int:
     from ilcrot.robot import IrissErrors, Robot
     from ilcrot.kinematic.loop import (
         ConvergenceWarning,
-        KinematicAlgorithm,
         KinematicGrid,
         KinematicILC,
         KinematicProblem,

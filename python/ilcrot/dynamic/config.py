@@ -28,7 +28,7 @@ from typing import Literal
 
 import numpy as np
 
-from ilcrot.dynamic.checks import integer, real
+from ilcrot._internal.validate import integer, real
 
 __all__ = ["PAPER_Q_CUTOFF_HZ", "DynamicILCConfig", "Identification"]
 

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ilcrot.dynamic.checks import integer, signal
+from ilcrot._internal.validate import integer, real_array
 from ilcrot.hardware import JointServo, servo_output
 
 __all__ = ["noise_floor"]
@@ -51,7 +51,7 @@ def noise_floor(servo: JointServo, command: ArrayLike, repeats: int = 20, *,
         ``sqrt(mean_{a<b} max_t |y_a - y_b|^2) / sqrt(2)``, joint units.
     """
     integer("repeats", repeats, 2, 1000)
-    u = signal("command", command)
+    u = real_array("command", command, copy=True)
     if u.ndim != 2 or u.shape[1] < 1:
         raise ValueError(f"command: expected shape (n_joints, n), got {u.shape}")
     if not callable(getattr(servo, "run", None)):

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ilcrot import _core
-from ilcrot.dynamic.checks import samples
+from ilcrot._internal.validate import samples
 from ilcrot.dynamic.config import DynamicILCConfig
 from ilcrot.dynamic.problem import ActuatorLimits, DynamicProblem
 from ilcrot.hardware import servo_output

@@ -26,7 +26,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot.dynamic.certificate import Certificate, ConvergenceWarning, certify
-from ilcrot.dynamic.checks import integer, signal
+from ilcrot._internal.validate import integer, real_array
 from ilcrot.dynamic.config import DynamicILCConfig, Identification
 from ilcrot.dynamic.floor import noise_floor
 from ilcrot.dynamic.identify import Model, identify
@@ -109,7 +109,7 @@ class DynamicILC:
         names = p.names or ()
         true_h = None
         if hasattr(p.servo, "impulse_response"):
-            true_h = signal("servo: impulse_response(taps)", p.servo.impulse_response(max(4 * c.taps, 4000)))
+            true_h = real_array("servo: impulse_response(taps)", p.servo.impulse_response(max(4 * c.taps, 4000)), copy=True)
             if true_h.ndim != 2 or true_h.shape[0] != h.shape[0] or true_h.shape[1] < 1:
                 raise ValueError(
                     f"servo: impulse_response(taps) must return (n_joints, taps) = ({h.shape[0]}, taps), "
@@ -159,7 +159,7 @@ class DynamicILC:
         """The servo's non-repeatable floor per joint (joint units) from ``repeats`` runs of
         ``command`` (see :func:`ilcrot.dynamic.floor.noise_floor`)."""
         integer("repeats", repeats, 2, 1000)
-        u = signal("command", command)
+        u = real_array("command", command, copy=True)
         if u.shape != self.problem.reference.shape:
             raise ValueError(f"command: expected the reference's shape {self.problem.reference.shape}, got {u.shape}")
         return noise_floor(self.problem.servo, u, repeats, names=self.problem.names)

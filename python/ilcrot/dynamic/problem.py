@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from ilcrot.dynamic.checks import real, signal
+from ilcrot._internal.validate import real, real_array
 from ilcrot.hardware import JointServo
 from ilcrot.sim.servo import ServoParams
 
@@ -65,7 +65,7 @@ class DynamicProblem:
     units: tuple[str, ...] | None = None
 
     def __post_init__(self) -> None:
-        r = signal("reference", self.reference)
+        r = real_array("reference", self.reference, copy=True)
         if r.ndim == 1:
             r = r[None, :]
         if r.ndim != 2 or r.shape[0] < 1 or r.shape[1] < 2:

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ilcrot._internal.validate import increasing
 from ilcrot._internal.validate import real as _real
 from ilcrot.hardware import TipSensor
 from ilcrot.robot import IRISS_HOME, Robot
@@ -21,18 +22,7 @@ __all__ = ["KinematicGrid", "KinematicProblem"]
 
 
 def _axis(name: str, values: ArrayLike) -> tuple[float, ...]:
-    try:
-        arr = np.asarray(values)
-    except ValueError as exc:  # ragged nesting
-        raise ValueError(f"{name}: expected a flat sequence of real numbers ({exc})") from exc
-    if arr.dtype.kind not in "iuf":
-        raise TypeError(f"{name}: expected real numbers, got dtype {arr.dtype}")
-    arr = arr.astype(np.float64).ravel()
-    if arr.size == 0:
-        raise ValueError(f"{name}: expected at least one grid node, got none")
-    if not np.isfinite(arr).all() or (np.diff(arr) <= 0).any():
-        raise ValueError(f"{name}: expected finite, strictly increasing values, got {arr.tolist()}")
-    return tuple(float(v) for v in arr)
+    return tuple(float(v) for v in increasing(name, values, flatten=True))
 
 
 @dataclass(frozen=True)

@@ -12,40 +12,24 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot import _core
+from ilcrot._internal.validate import increasing
+from ilcrot._internal.validate import real as _real
 
 __all__ = ["JointTable", "joint_trajectory"]
 
 Interpolation = Literal["bilinear", "hermite"]
 
 
-def _real(name: str, value: Any, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name}: expected a real number, got {value!r}")
-    if not math.isfinite(value) or (positive and value <= 0):
-        kind = "a finite number > 0" if positive else "a finite number"
-        raise ValueError(f"{name}: expected {kind}, got {value!r}")
-    return float(value)
-
-
 def _method(method: str) -> bool:
     if method not in ("bilinear", "hermite"):
         raise ValueError(f"method: expected 'bilinear' or 'hermite', got {method!r}")
     return method == "hermite"
-
-
-def _nodes(name: str, values: ArrayLike) -> NDArray[np.float64]:
-    arr = np.asarray(values, dtype=np.float64)
-    if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"{name}: expected a non-empty 1-D array, got shape {arr.shape}")
-    if not np.isfinite(arr).all() or (np.diff(arr) <= 0).any():
-        raise ValueError(f"{name}: expected finite, strictly increasing values, got {arr.tolist()}")
-    return arr
 
 
 @dataclass(frozen=True)
@@ -62,8 +46,8 @@ class JointTable:
     q: NDArray[np.float64]
 
     def __post_init__(self) -> None:
-        d = _nodes("depth_mm", self.depth_mm)
-        r = _nodes("roll_rad", self.roll_rad)
+        d = increasing("depth_mm", self.depth_mm)
+        r = increasing("roll_rad", self.roll_rad)
         q = np.asarray(self.q, dtype=np.float64)
         if q.shape != (d.size, r.size, 4):
             raise ValueError(f"q: expected shape ({d.size}, {r.size}, 4), got {q.shape}")
@@ -157,11 +141,11 @@ def joint_trajectory(
     """
     if not isinstance(table, JointTable):
         raise TypeError(f"table: expected a JointTable, got {type(table).__name__}")
-    duration = _real("duration_s", duration_s, positive=True)
-    fs = _real("fs_hz", fs_hz, positive=True)
+    duration = _real("duration_s", duration_s, lo=0.0, lo_open=True)
+    fs = _real("fs_hz", fs_hz, lo=0.0, lo_open=True)
     amp = math.radians(_real("roll_amplitude_deg", roll_amplitude_deg))
     centre = math.radians(_real("roll_center_deg", roll_center_deg))
-    freq = _real("roll_frequency_hz", roll_frequency_hz, positive=True)
+    freq = _real("roll_frequency_hz", roll_frequency_hz, lo=0.0, lo_open=True)
     d0 = _real("depth_start_mm", depth_start_mm)
     d1 = float(table.depth_mm[-1]) if depth_end_mm is None else _real("depth_end_mm", depth_end_mm)
     if insertion not in ("linear", "min_jerk"):

@@ -9,7 +9,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot import _core
-from ilcrot.oct.checks import _F32_MAX, _points, _prior, _real, _vec3, _volume
+from ilcrot._internal import validate
+from ilcrot.oct.checks import _F32_MAX, _volume
 
 TipResult = _core.TipResult
 DegenerateFit = _core.DegenerateFit
@@ -74,17 +75,17 @@ def extract_tip(
         NaN or +inf samples, an empty or non-3-D volume, a bad voxel size or index.
     """
     vol = _volume(volume)
-    vox = _vec3(voxel_um, "voxel_um", positive=True)
-    n = _real(refractive_index, "refractive_index")
+    vox = validate.vec3("voxel_um", voxel_um, positive=True)
+    n = validate.real("refractive_index", refractive_index, finite=False)
     if not (math.isfinite(n) and 1.0 <= n <= 3.0):
         raise ValueError(f"refractive_index: expected a group index in [1, 3], got {refractive_index!r}")
     thr = None
     if threshold is not None:
-        thr = _real(threshold, "threshold")
+        thr = validate.real("threshold", threshold, finite=False)
         if not (math.isfinite(thr) and abs(thr) <= _F32_MAX):
             raise ValueError(f"threshold: expected a finite level within float32's range, got {threshold!r}")
     geometric = (vox[0], vox[1], vox[2] / n)
-    return _core.oct_extract_tip(vol, geometric, thr, _prior(radius_prior_um, "radius_prior_um"))
+    return _core.oct_extract_tip(vol, geometric, thr, validate.prior("radius_prior_um", radius_prior_um))
 
 
 def fit_cylinder(
@@ -119,11 +120,11 @@ def fit_cylinder(
         ``arc_deg`` and ``inliers``: a boolean mask of shape (N,), True within 3 robust
         scales of the surface.
     """
-    pts = _points(points, "points")
+    pts = validate.points("points", points)
     if pts.shape[0] < 6:
         raise ValueError(f"points: expected at least 6 points of shape (N, 3), got {pts.shape}")
-    hint = None if axis_hint is None else _vec3(axis_hint, "axis_hint")
-    return _core.oct_fit_cylinder(pts, _prior(radius_prior, "radius_prior"), hint)
+    hint = None if axis_hint is None else validate.vec3("axis_hint", axis_hint)
+    return _core.oct_fit_cylinder(pts, validate.prior("radius_prior", radius_prior), hint)
 
 
 def pca(points: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -134,7 +135,7 @@ def pca(points: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], ND
     largest-magnitude component positive, the third is their cross product), and
     ``cov = axes.T @ diag(variances) @ axes`` with the unbiased covariance (as ``np.cov``).
     """
-    pts = _points(points, "points")
+    pts = validate.points("points", points)
     if pts.shape[0] < 2:
         raise ValueError(f"points: expected at least 2 points of shape (N, 3), got {pts.shape}")
     mean, axes, variances = _core.oct_pca(pts)
@@ -150,7 +151,7 @@ def register(src: ArrayLike, dst: ArrayLike) -> Rigid:
     for mirrored data (which then shows as a large ``rms``). Needs at least 3 non-collinear
     point pairs.
     """
-    s, d = _points(src, "src"), _points(dst, "dst")
+    s, d = validate.points("src", src), validate.points("dst", dst)
     if s.shape != d.shape:
         raise ValueError(f"dst: expected the shape of src {s.shape}, got {d.shape}")
     return _core.oct_register(s, d)
@@ -164,7 +165,7 @@ def register_oct_to_robot(points_um: ArrayLike, points_mm: ArrayLike) -> Rigid:
     ``p_mm ~ 1e-3 * p_um @ R.T + t_mm``; ``.apply(points_um)`` maps OCT points to robot mm,
     ``.rms`` is in mm and ``.scale`` is 1e-3.
     """
-    s, d = _points(points_um, "points_um"), _points(points_mm, "points_mm")
+    s, d = validate.points("points_um", points_um), validate.points("points_mm", points_mm)
     if s.shape != d.shape:
         raise ValueError(f"points_mm: expected the shape of points_um {s.shape}, got {d.shape}")
     return _core.oct_register_oct_to_robot(s, d)

@@ -15,7 +15,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot.oct import thorlabs as oct_file
-from ilcrot.oct.checks import _vec3, _volume
+from ilcrot._internal import validate
+from ilcrot.oct.checks import _volume
 
 VolumeFileError = oct_file.VolumeFileError
 _bad = oct_file.bad
@@ -150,7 +151,7 @@ def _npz_arrays(p: Path, loaded: Any, max_bytes: int, key: str | None, need_voxe
     file_voxel = None
     if "voxel_um" in keys and key != "voxel_um":
         _npz_member(p, loaded, "voxel_um", max_bytes)
-        file_voxel = _vec3(loaded["voxel_um"], "voxel_um", positive=True)
+        file_voxel = validate.vec3("voxel_um", loaded["voxel_um"], positive=True)
     return arr, file_voxel, key
 
 
@@ -205,7 +206,7 @@ def save_oct(path: str | os.PathLike[str], volume: ArrayLike, voxel_um: ArrayLik
     samples are written one B-scan at a time, so no second copy of the volume is made.
     """
     vol = _volume(volume)
-    vox = _vec3(voxel_um, "voxel_um", positive=True)
+    vox = validate.vec3("voxel_um", voxel_um, positive=True)
     if not isinstance(separator, str) or separator not in ("\\", "/"):
         raise ValueError(f"separator: expected '\\\\' or '/', got {separator!r}")
     oct_file.write_oct(path, vol, vox, separator)
@@ -308,7 +309,7 @@ def load_volume(
     p = Path(path)
     cap = _max_bytes(max_bytes)
     _check_args(tiff_axes, frames, npz_key)
-    vox = _vec3(voxel_um, "voxel_um", positive=True) if voxel_um is not None else None
+    vox = validate.vec3("voxel_um", voxel_um, positive=True) if voxel_um is not None else None
     suffix = p.suffix.lower()
     if require_voxel and vox is None and suffix == ".npy":
         raise _bad(p, "an .npy file carries no voxel size; pass voxel_um (dx, dy, dz) in µm")

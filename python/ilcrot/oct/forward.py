@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot import _core
-from ilcrot.oct.checks import _real, _vec3
+from ilcrot._internal import validate
 
 
 @dataclass(frozen=True)
@@ -177,20 +177,20 @@ def simulate_volume(
     window_low_db : float
         Bottom of the 8-bit window relative to the mean noise (dB).
     """
-    tip = _vec3(tip_um, "tip_um")
-    ax = np.asarray(_vec3(axis, "axis"))
+    tip = validate.vec3("tip_um", tip_um)
+    ax = np.asarray(validate.vec3("axis", axis))
     norm = float(np.linalg.norm(ax))
     if not (1e-12 <= norm < math.inf):
         raise ValueError(f"axis: expected a finite non-zero direction, got {ax.tolist()}")
     ax = ax / norm
     shp = _shape(shape)
-    vox = _vec3(voxel_um, "voxel_um", positive=True)
+    vox = validate.vec3("voxel_um", voxel_um, positive=True)
     if not math.isfinite(math.hypot(*(n * v for n, v in zip(shp, vox)))):
         raise ValueError(f"voxel_um: the scan's extent shape * voxel_um = {shp} * {vox} um overflows")
     if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, (int, np.integer)) or not 0 <= int(seed) < 2**64:
         raise ValueError(f"seed: expected an integer in [0, 2**64), got {seed!r}")
     given = dict(locals())
-    p = {k: _real(given[k], k) for k in _SCALARS}
+    p = {k: validate.real(k, given[k], finite=False) for k in _SCALARS}
     if output not in ("float32", "uint8"):
         raise ValueError(f"output: expected 'float32' or 'uint8', got {output!r}")
     optional = {"tissue_surface_um": tissue_surface_um, "axial_fwhm_um": axial_fwhm_um,
@@ -198,7 +198,7 @@ def simulate_volume(
                 "shaft_db": shaft_db, "full_scale_db": full_scale_db}  # fmt: skip
     for k, v in optional.items():
         if v is not None:
-            p[k] = _real(v, k)
+            p[k] = validate.real(k, v, finite=False)
     fan = _pair(fan_per_mm, "fan_per_mm")
     _check_model(p, output)
     params = {("medium_index" if k == "refractive_index" else k): v for k, v in p.items()}
@@ -216,7 +216,7 @@ def _pair(value: Any, name: str) -> tuple[float, float]:
         raise TypeError(f"{name}: expected two real numbers (x, y), got {value!r}") from None
     if len(items) != 2:
         raise ValueError(f"{name}: expected two real numbers (x, y), got {value!r}")
-    x, y = (_real(v, name) for v in items)
+    x, y = (validate.real(name, v, finite=False) for v in items)
     if not (math.isfinite(x) and math.isfinite(y) and abs(x) <= 0.1 and abs(y) <= 0.1):
         raise ValueError(f"{name}: expected finite tilts of at most 0.1 rad/mm, got {value!r}")
     return x, y

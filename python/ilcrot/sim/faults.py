@@ -29,11 +29,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot._internal.validate import integer as _int
+from ilcrot._internal.validate import real as _real
 from ilcrot._internal.validate import reals as _reals
 from ilcrot.hardware import can_move
 from ilcrot.oct import ToolNotFound
 from ilcrot.sim.stage import joints as _joints
-from ilcrot.sim.stage import nonneg as _nonneg
 from ilcrot.sim.stage import rotation as _rotation
 
 __all__ = ["FaultPlan", "FaultySensor"]
@@ -43,7 +43,7 @@ FAULT_STREAM_TAG = 0xFA17
 
 
 def _fraction(name: str, value: Any) -> float:
-    v = _nonneg(name, value)
+    v = _real(name, value, lo=0.0)
     if v > 1.0:
         raise ValueError(f"{name}: expected a probability in [0, 1], got {value!r}")
     return v
@@ -130,8 +130,8 @@ class FaultPlan:
         if self.burst_start is not None:
             put(self, "burst_start", _int("burst_start", self.burst_start, 0))
         put(self, "burst_length", _int("burst_length", self.burst_length, 1))
-        put(self, "burst_noise_um", _nonneg("burst_noise_um", self.burst_noise_um))
-        deg = _nonneg("registration_deg", self.registration_deg)
+        put(self, "burst_noise_um", _real("burst_noise_um", self.burst_noise_um, lo=0.0))
+        deg = _real("registration_deg", self.registration_deg, lo=0.0)
         if deg > 180.0:
             raise ValueError(f"registration_deg: expected an angle in [0, 180], got {self.registration_deg!r}")
         put(self, "registration_deg", deg)

@@ -23,7 +23,8 @@ from ilcrot.hardware import ScanRejected
 from ilcrot.robot import Robot
 from ilcrot.sim.drift import OctDrift, RigTiming
 from ilcrot.sim.scanner import OctScanner
-from ilcrot.sim.stage import RigSensor, RobotStage, ScanStats, check_robot, finite_real, joints, nonneg, rotation
+from ilcrot._internal.validate import real
+from ilcrot.sim.stage import RigSensor, RobotStage, ScanStats, check_robot, joints, rotation
 from ilcrot.sim.transmission import Transmission
 
 __all__ = ["SimulatedOct", "default_oct_from_robot"]
@@ -38,7 +39,7 @@ def default_oct_from_robot(beam_rotation_deg: float = 0.0) -> NDArray[np.float64
     model fastest: an oblique needle costs it up to 4x per volume).
     """
     flip = np.diag([1.0, -1.0, -1.0])  # robot z up -> OCT z (depth) down
-    turn = rotation(np.array([0.0, 0.0, math.radians(finite_real("beam_rotation_deg", beam_rotation_deg))]))
+    turn = rotation(np.array([0.0, 0.0, math.radians(real("beam_rotation_deg", beam_rotation_deg))]))
     t = np.eye(4)
     t[:3, :3] = turn @ flip
     t[:3, 3] = [12_000.0, 9_000.0, 0.0]
@@ -140,12 +141,12 @@ class SimulatedOct(RigSensor):
         self.nominal = check_robot("nominal", nominal)
         if scanner is not None and not isinstance(scanner, OctScanner):
             raise TypeError(f"scanner: expected an ilcrot.sim.OctScanner or None, got {type(scanner).__name__}")
-        radius = None if radius_um is None else nonneg("radius_um", radius_um)
+        radius = None if radius_um is None else real("radius_um", radius_um, lo=0.0)
         self.scanner = scanner or OctScanner(shape=shape, voxel_um=voxel_um, radius_um=radius)
         self.shape = self.scanner.shape
         self.voxel_um = self.scanner.voxel_um
         self.radius_um = self.scanner.radius_um
-        self.expected_radius_um = self.radius_um if expected_radius_um is None else nonneg("expected_radius_um", expected_radius_um)
+        self.expected_radius_um = self.radius_um if expected_radius_um is None else real("expected_radius_um", expected_radius_um, lo=0.0)
         if oct_from_robot is None:
             t_true = default_oct_from_robot()
         else:
@@ -155,8 +156,8 @@ class SimulatedOct(RigSensor):
         self._r_true = t_true[:3, :3].copy()
         self._t_true = t_true[:3, 3].copy()
         rng = np.random.default_rng([seed, 0x0C7])
-        err_rot = rotation(np.radians(nonneg("registration_error_deg", registration_error_deg)) * rng.standard_normal(3))
-        err_t = nonneg("registration_error_um", registration_error_um) * rng.standard_normal(3)
+        err_rot = rotation(np.radians(real("registration_error_deg", registration_error_deg, lo=0.0)) * rng.standard_normal(3))
+        err_t = real("registration_error_um", registration_error_um, lo=0.0) * rng.standard_normal(3)
         # The estimated registration: the true one composed with a small rigid error.
         self._r_est = err_rot @ self._r_true
         self._t_est = err_rot @ self._t_true + err_t
@@ -166,10 +167,10 @@ class SimulatedOct(RigSensor):
         if isinstance(max_retries, bool) or not isinstance(max_retries, (int, np.integer)) or max_retries < 0:
             raise ValueError(f"max_retries: expected an int >= 0, got {max_retries!r}")
         self.max_retries = int(max_retries)
-        self.max_residual_um = nonneg("max_residual_um", max_residual_um)
-        self.min_inlier_fraction = nonneg("min_inlier_fraction", min_inlier_fraction)
-        self.radius_tolerance = nonneg("radius_tolerance", radius_tolerance)
-        self.edge_margin_um = nonneg("edge_margin_um", edge_margin_um)
+        self.max_residual_um = real("max_residual_um", max_residual_um, lo=0.0)
+        self.min_inlier_fraction = real("min_inlier_fraction", min_inlier_fraction, lo=0.0)
+        self.radius_tolerance = real("radius_tolerance", radius_tolerance, lo=0.0)
+        self.edge_margin_um = real("edge_margin_um", edge_margin_um, lo=0.0)
         # Where the tool was found before: joints and measured-minus-nominal tip offsets.
         self._seen_q: list[NDArray[np.float64]] = []
         self._seen_offset: list[NDArray[np.float64]] = []

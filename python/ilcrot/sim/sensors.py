@@ -25,12 +25,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ilcrot._internal.validate import reals
+from ilcrot._internal.validate import real, reals
 from ilcrot.hardware import ScanRejected, TipSensor, check_tip
 from ilcrot.robot import Robot
 from ilcrot.sim.drift import OctDrift, RigTiming
 from ilcrot.sim.oct_sensor import SimulatedOct, default_oct_from_robot
-from ilcrot.sim.stage import RigSensor, RobotStage, ScanStats, check_robot, joints, nonneg
+from ilcrot.sim.stage import RigSensor, RobotStage, ScanStats, check_robot, joints
 from ilcrot.sim.transmission import Transmission
 
 __all__ = [
@@ -56,7 +56,7 @@ def _noise_triple(value: Any) -> tuple[float, float, float]:
         if min(v) < 0:
             raise ValueError(f"noise_um: expected 3 values >= 0 (µm per axis), got {v}")
         return (v[0], v[1], v[2])
-    n = nonneg("noise_um", value)
+    n = real("noise_um", value, lo=0.0)
     return (n, n, n)
 
 

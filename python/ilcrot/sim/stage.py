@@ -11,7 +11,6 @@ new sensor built like the old one with those sources off.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -84,24 +83,6 @@ def check_robot(name: str, robot: Any) -> Robot:
     if robot.n_joints != 4:
         raise ValueError(f"{name}: expected a 4-joint robot (q1, q2, q3, q4), got {robot.n_joints}")
     return robot
-
-
-def nonneg(name: str, value: Any) -> float:
-    """A finite real number >= 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name}: expected a real number, got {value!r}")
-    if not (math.isfinite(value) and value >= 0):
-        raise ValueError(f"{name}: expected a finite number >= 0, got {value!r}")
-    return float(value)
-
-
-def finite_real(name: str, value: Any) -> float:
-    """A finite real number."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise TypeError(f"{name}: expected a real number, got {value!r}")
-    if not math.isfinite(value):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    return float(value)
 
 
 def rotation(rotvec: NDArray[np.float64]) -> NDArray[np.float64]:
