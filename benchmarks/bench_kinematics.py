@@ -6,7 +6,7 @@ it), in the same run.
     python benchmarks/bench_kinematics.py                                   # quick table
 
 The rtb benchmark prints the per-pose times and their ratio, and fails if ilcrot is not at least
-100x faster per pose (issue 2).
+100x faster per pose.
 """
 
 from __future__ import annotations

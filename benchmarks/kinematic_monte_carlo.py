@@ -1,4 +1,4 @@
-"""Monte Carlo of the kinematic ILC over seeded true robots (issue 4, "What it must show").
+"""Monte Carlo of the kinematic ILC over seeded true robots.
 
     python benchmarks/kinematic_monte_carlo.py [--count 100] [--iterations 5] [--measure direct|oct]
         [--learn-jacobian] [--nominal-tip-distance-mm D] [--json FILE]

@@ -60,6 +60,17 @@ class ScanRejected(ValueError):
     """A scan stayed below the quality bar after every retry; the message says why."""
 
 
+def _real_answer(what: str, value: Any, expected: str, unit: str) -> NDArray[Any]:
+    """What user code returned as an array of real numbers, or an error starting ``what``."""
+    try:
+        raw = np.asarray(value)
+    except (ValueError, TypeError) as exc:
+        raise ValueError(f"{what} must return {expected}; it returned a ragged sequence ({exc})") from exc
+    if raw.dtype.kind not in "iuf":
+        raise TypeError(f"{what} must return real numbers ({unit}), got {type(value).__name__} of dtype {raw.dtype}")
+    return raw
+
+
 def check_tip(value: Any) -> NDArray[np.float64]:
     """What a :class:`TipSensor`'s ``measure(q)`` returned, checked: a new (3,) float64 array.
 
@@ -69,12 +80,7 @@ def check_tip(value: Any) -> NDArray[np.float64]:
     beyond 1e150 mm. Every message starts with ``sensor:``.
     """
     what = "sensor: measure(q)"
-    try:
-        raw = np.asarray(value)
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"{what} must return 3 numbers (mm); it returned a ragged sequence ({exc})") from exc
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{what} must return real numbers (mm), got {type(value).__name__} of dtype {raw.dtype}")
+    raw = _real_answer(what, value, "3 numbers (mm)", "mm")
     if raw.shape != (3,):
         raise ValueError(f"{what} must return the tip as shape (3,) (mm, robot frame), got shape {raw.shape}")
     tip = np.array(raw, dtype=np.float64)
@@ -108,12 +114,7 @@ def servo_output(y: Any, u: NDArray[np.float64], names: Sequence[str]) -> NDArra
     by the identification's gain check, see :meth:`ilcrot.dynamic.loop.DynamicILC.identify`).
     """
     what = "servo: run(u)"
-    try:
-        raw = np.asarray(y)
-    except (ValueError, TypeError) as exc:
-        raise ValueError(f"{what} must return an array of shape {u.shape}; it returned a ragged sequence ({exc})") from exc
-    if raw.dtype.kind not in "iuf":
-        raise TypeError(f"{what} must return real numbers (encoder positions), got {type(y).__name__} of dtype {raw.dtype}")
+    raw = _real_answer(what, y, f"an array of shape {u.shape}", "encoder positions")
     if raw.shape != u.shape:
         raise ValueError(f"{what} must return u's shape {u.shape} (n_joints, n_samples), got {raw.shape}")
     out = np.array(raw, dtype=np.float64)

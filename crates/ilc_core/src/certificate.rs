@@ -83,6 +83,45 @@ pub fn certificate(
     fs_hz: f64,
     n_freq: usize,
 ) -> Result<Certificate> {
+    check_args(h_model, g_plant, gain, learning, fs_hz, n_freq)?;
+    let tf = q.map(|q| q.design()).transpose()?;
+    let mut cert = Certificate {
+        freq_hz: Vec::with_capacity(n_freq),
+        q_gain: Vec::with_capacity(n_freq),
+        contraction: Vec::with_capacity(n_freq),
+        max_safe_gain: f64::INFINITY,
+    };
+    let (hms, gps) = (
+        fir_response_grid(h_model, n_freq),
+        fir_response_grid(g_plant, n_freq),
+    );
+    for (i, (&hm, &gp)) in hms.iter().zip(&gps).enumerate() {
+        let f = 0.5 * fs_hz * i as f64 / (n_freq - 1) as f64;
+        let l = match learning {
+            Learning::PhaseOnly => hm.conj(),
+            Learning::NormOptimal { rho } => hm.conj() / (hm.norm_sqr() + rho),
+        };
+        let c = l * gp;
+        let qg = tf.as_ref().map_or(1.0, |tf| zero_phase_gain(tf, f, fs_hz));
+        let rho_w = qg * (Complex64::new(1.0, 0.0) - gain * c).norm();
+        let bound = safe_gain_bound(c, qg);
+        cert.max_safe_gain = cert.max_safe_gain.min(bound);
+        cert.freq_hz.push(f);
+        cert.q_gain.push(qg);
+        cert.contraction.push(rho_w);
+    }
+    Ok(cert)
+}
+
+/// Checks the arguments of [`certificate`]; each error names its argument.
+fn check_args(
+    h_model: &[f64],
+    g_plant: &[f64],
+    gain: f64,
+    learning: Learning,
+    fs_hz: f64,
+    n_freq: usize,
+) -> Result<()> {
     if h_model.is_empty() || h_model.iter().any(|v| !v.is_finite()) {
         return Err(IlcError::Value {
             name: "h",
@@ -121,53 +160,26 @@ pub fn certificate(
             });
         }
     }
-    let tf = q.map(|q| q.design()).transpose()?;
-    let mut cert = Certificate {
-        freq_hz: Vec::with_capacity(n_freq),
-        q_gain: Vec::with_capacity(n_freq),
-        contraction: Vec::with_capacity(n_freq),
-        max_safe_gain: f64::INFINITY,
-    };
-    let (hms, gps) = (
-        fir_response_grid(h_model, n_freq),
-        fir_response_grid(g_plant, n_freq),
-    );
-    for (i, (&hm, &gp)) in hms.iter().zip(&gps).enumerate() {
-        let f = 0.5 * fs_hz * i as f64 / (n_freq - 1) as f64;
-        let l = match learning {
-            Learning::PhaseOnly => hm.conj(),
-            Learning::NormOptimal { rho } => hm.conj() / (hm.norm_sqr() + rho),
-        };
-        let c = l * gp;
-        let qg = tf.as_ref().map_or(1.0, |tf| zero_phase_gain(tf, f, fs_hz));
-        let rho_w = qg * (Complex64::new(1.0, 0.0) - gain * c).norm();
-        // Safe range of γ at this frequency.
-        let bound = if qg <= 0.0 {
-            f64::INFINITY
-        } else {
-            let r2 = 1.0 / (qg * qg);
-            let c2 = c.norm_sqr();
-            if c2 < 1e-300 {
-                if qg <= 1.0 {
-                    f64::INFINITY
-                } else {
-                    0.0
-                }
-            } else {
-                let disc = c.re * c.re - c2 * (1.0 - r2);
-                if disc < 0.0 {
-                    0.0
-                } else {
-                    ((c.re + disc.sqrt()) / c2).max(0.0)
-                }
-            }
-        };
-        cert.max_safe_gain = cert.max_safe_gain.min(bound);
-        cert.freq_hz.push(f);
-        cert.q_gain.push(qg);
-        cert.contraction.push(rho_w);
+    Ok(())
+}
+
+/// The largest γ with `|Q(1 − γ·c)| ≤ 1` at one frequency, for `c = L·G` and Q's gain `qg`
+/// there (0 where no γ > 0 contracts; infinite where every γ does).
+fn safe_gain_bound(c: Complex64, qg: f64) -> f64 {
+    if qg <= 0.0 {
+        return f64::INFINITY;
     }
-    Ok(cert)
+    let r2 = 1.0 / (qg * qg);
+    let c2 = c.norm_sqr();
+    if c2 < 1e-300 {
+        return if qg <= 1.0 { f64::INFINITY } else { 0.0 };
+    }
+    let disc = c.re * c.re - c2 * (1.0 - r2);
+    if disc < 0.0 {
+        0.0
+    } else {
+        ((c.re + disc.sqrt()) / c2).max(0.0)
+    }
 }
 
 #[cfg(test)]

@@ -127,10 +127,19 @@ fn label(c: &[Candidates], g: &Grid) -> Vec<u32> {
     parent
 }
 
-/// Picks the tool's body, or says why there is none; with the labels of every body.
-pub fn find_tool(c: &[Candidates], g: &Grid) -> std::result::Result<(Body, Labels), String> {
-    let mut parent = label(c, g);
-    // Statistics per body, indexed compactly (a volume has bodies for a few of its candidates).
+/// Statistics per body, indexed compactly (a volume has bodies for a few of its candidates).
+struct BodyStats {
+    /// Compact index of each root (`u32::MAX`: not a root of a candidate).
+    index: Vec<u32>,
+    stats: Vec<Stats>,
+    /// The root of each compact index.
+    root_of: Vec<usize>,
+    /// Strong echoes in all.
+    total: usize,
+}
+
+/// Counts, extents, shadows and lateral moments of every body of `parent`.
+fn body_stats(c: &[Candidates], g: &Grid, parent: &mut [u32]) -> BodyStats {
     let mut index = vec![u32::MAX; parent.len()];
     let mut stats: Vec<Stats> = Vec::new();
     let mut root_of: Vec<usize> = Vec::new();
@@ -141,7 +150,7 @@ pub fn find_tool(c: &[Candidates], g: &Grid) -> std::result::Result<(Body, Label
         for (s, e) in cands.iter().enumerate() {
             let Some(e) = e else { break };
             total += 1;
-            let r = find(&mut parent, a * MAX_CANDIDATES + s);
+            let r = find(parent, a * MAX_CANDIDATES + s);
             if index[r] == u32::MAX {
                 index[r] = stats.len() as u32;
                 stats.push(Stats {
@@ -165,6 +174,23 @@ pub fn find_tool(c: &[Candidates], g: &Grid) -> std::result::Result<(Body, Label
             ];
         }
     }
+    BodyStats {
+        index,
+        stats,
+        root_of,
+        total,
+    }
+}
+
+/// Picks the tool's body, or says why there is none; with the labels of every body.
+pub fn find_tool(c: &[Candidates], g: &Grid) -> std::result::Result<(Body, Labels), String> {
+    let mut parent = label(c, g);
+    let BodyStats {
+        index,
+        stats,
+        root_of,
+        total,
+    } = body_stats(c, g, &mut parent);
     let n_bodies = stats.len();
     if n_bodies == 0 {
         return Err("no A-scan shows a strong echo".into());

@@ -27,14 +27,15 @@
 //!    arc, a large residual, a radius off its prior, few inliers or a body that does not leave
 //!    the field is [`OctError::ToolNotFound`] with the reason, never a result.
 
-use crate::body::{find_tool, Grid};
+use crate::body::{find_tool, Body, Grid};
+use crate::cylinder::Cylinder;
 use crate::error::{OctError, Result};
 use crate::grow::{absorb, Surface};
 use crate::pca::pca;
 use crate::plausible::check;
-use crate::segment::{find_echoes, Levels};
+use crate::segment::{find_echoes, Candidates, Levels};
 use crate::surface::{cloud, fit, visible_side};
-use crate::threshold::{noise_stats, row_thresholds};
+use crate::threshold::{noise_stats, row_thresholds, NoiseStats};
 use crate::volume::VolumeView;
 use nalgebra::Vector3;
 
@@ -47,6 +48,11 @@ const EDGE_DROP_DB: f64 = 6.02;
 /// The noise spread of unaveraged speckle in dB (mode minus 5th percentile of 10 log10 of an
 /// exponential): converts the volume's units to dB for the edge drop.
 const SPECKLE_SPREAD_DB: f64 = 12.9;
+
+/// (position along the axis, at the boundary, depth, peak) of a point of the tool's surface.
+type SurfaceSample = (f64, bool, f64, f32);
+/// The tool's body, its members (with the pieces joined) and its cylinder.
+type Tool = (Body, Vec<(usize, usize)>, Cylinder);
 
 /// Options of [`extract_tip`].
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -99,11 +105,76 @@ pub struct TipResult {
 /// [`OctError::ToolNotFound`] when no tool-like body is present or the result fails its own
 /// plausibility checks.
 pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult> {
-    let nonfinite = || OctError::Value {
+    let (stats, threshold) = levels(vol, opts)?;
+    let [nx, ny, nz] = vol.shape();
+    let [dx, dy, dz] = vol.voxel_um();
+    let rows = row_thresholds(vol, &stats);
+    let levels = Levels {
+        stats: &stats,
+        rows: &rows,
+        threshold,
+    };
+    let cands = find_echoes(vol, &levels).ok_or_else(nonfinite)?;
+    let grid = field_grid(vol, &rows, stats.max.max(threshold));
+    let (body, members, cyl) = tool_cylinder(&cands, &grid, opts, dz)?;
+    let (points, extra) = cloud(&members, &cands, &grid);
+    let n_inliers = cyl.inliers.iter().filter(|&&b| b).count();
+    if n_inliers < MIN_POINTS {
+        return Err(not_found(format!("only {n_inliers} points fit a cylinder")));
+    }
+    let mut s = surface_samples(&points, &extra, &cyl, dz)?;
+    let (axis, shaft_at_boundary) = orient(&mut s, cyl.axis, 3.0 * dx.max(dy) + cyl.radius);
+    let units_per_db = f64::from(stats.spread) / SPECKLE_SPREAD_DB;
+    let tip_s = tip_end(&s, dx.max(dy), EDGE_DROP_DB * units_per_db);
+    let mut tip = cyl.point + axis * tip_s;
+    if let Some((r0, _)) = opts.radius_prior_um {
+        // A known radius: the centre line lies r0 beneath the visible surface (the beam's blur
+        // flattens the visible arc and biases a free radius).
+        tip += visible_side(&points, &cyl) * (cyl.radius - r0);
+    }
+    let res = TipResult {
+        tip_um: tip.into(),
+        axis: axis.into(),
+        radius_um: cyl.radius,
+        n_points: points.len(),
+        residual_um: cyl.rms,
+        inlier_fraction: n_inliers as f64 / points.len() as f64,
+        threshold: f64::from(threshold),
+        noise_floor: f64::from(stats.floor),
+        noise_spread: f64::from(stats.spread),
+        arc_deg: cyl.arc_deg,
+        length_um: s[s.len() - 1].0 - s[0].0,
+        n_components: body.n_bodies,
+        component_fraction: body.fraction,
+        shaft_at_boundary,
+        shadow_fraction: body.shadow_fraction,
+    };
+    let field = [
+        (nx - 1) as f64 * dx,
+        (ny - 1) as f64 * dy,
+        (nz - 1) as f64 * dz,
+    ];
+    // The shaft leaves the field somewhere (its top may leave through the top of the field
+    // while its flanks, deeper, end inside; near a saturated zero delay its echoes may not fit).
+    let leaves = extra.iter().any(|t| t.0);
+    check(&res, field, [dx, dy, dz], opts, leaves).map_err(not_found)?;
+    Ok(res)
+}
+
+fn nonfinite() -> OctError {
+    OctError::Value {
         name: "volume",
         reason: "contains NaN or +infinite samples (-inf is read as no signal)".into(),
-    };
-    let not_found = |reason: String| OctError::ToolNotFound { reason };
+    }
+}
+
+fn not_found(reason: String) -> OctError {
+    OctError::ToolNotFound { reason }
+}
+
+/// The volume's noise statistics and the strong-echo threshold (given, or automatic); a flat
+/// volume, where nothing rises above the floor, has no tool.
+fn levels(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<(NoiseStats, f32)> {
     let stats = noise_stats(vol);
     if !stats.floor.is_finite() || !stats.spread.is_finite() {
         return Err(nonfinite());
@@ -128,20 +199,18 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
                 .into(),
         ));
     }
+    Ok((stats, threshold))
+}
+
+/// The A-scan grid the bodies grow on; rows above `dead_level` (which nothing can pass, e.g.
+/// saturated at zero delay) are not part of the field.
+fn field_grid(vol: &VolumeView<'_>, rows: &[f32], dead_level: f32) -> Grid {
     let [nx, ny, nz] = vol.shape();
     let [dx, dy, dz] = vol.voxel_um();
-    let rows = row_thresholds(vol, &stats);
-    let levels = Levels {
-        stats: &stats,
-        rows: &rows,
-        threshold,
-    };
-    let cands = find_echoes(vol, &levels).ok_or_else(nonfinite)?;
-    // Rows that nothing can pass (saturated at zero delay, say) are not part of the field.
-    let dead = |t: &&f32| **t > stats.max.max(threshold);
+    let dead = |t: &&f32| **t > dead_level;
     let dead_top = rows.iter().take_while(dead).count();
     let dead_bottom = rows.iter().rev().take_while(dead).count();
-    let grid = Grid {
+    Grid {
         nx,
         ny,
         dxy: [dx, dy],
@@ -150,8 +219,13 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
             (nz as f64 - dead_bottom as f64 - 2.5) * dz,
         ],
         jump_um: 3.0 * dx.max(dy) + 2.0 * dz,
-    };
-    let (body, mut labels) = find_tool(&cands, &grid).map_err(not_found)?;
+    }
+}
+
+/// The tool's body, its members and its cylinder: pieces of the same tool split off (by the
+/// DC line, say) join it, and the fit is redone.
+fn tool_cylinder(cands: &[Candidates], grid: &Grid, opts: &TipOptions, dz: f64) -> Result<Tool> {
+    let (body, mut labels) = find_tool(cands, grid).map_err(not_found)?;
     if body.members.len() < MIN_POINTS {
         return Err(not_found(format!(
             "the tool's body has {} points, at least {MIN_POINTS} are needed",
@@ -159,47 +233,40 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
         )));
     }
     let mut members = body.members.clone();
-    let (points, _) = cloud(&members, &cands, &grid);
+    let (points, _) = cloud(&members, cands, grid);
     let p = pca(&points)?;
     let mut cyl = fit(&points, opts, p.axes.row(0).transpose().into())?;
-    // Pieces of the same tool split off (by the DC line, say) join it, and the fit is redone.
-    let joined = {
-        let surface = Surface {
-            cyl: &cyl,
-            up: visible_side(&points, &cyl),
-            tol_um: (3.0 * cyl.scale).max(0.5 * dz).max(2.0),
-        };
-        absorb(
-            &cands,
-            &mut labels,
-            &mut members,
-            body.root,
-            &surface,
-            &grid,
-        )
+    let surface = Surface {
+        cyl: &cyl,
+        up: visible_side(&points, &cyl),
+        tol_um: (3.0 * cyl.scale).max(0.5 * dz).max(2.0),
     };
+    let joined = absorb(cands, &mut labels, &mut members, body.root, &surface, grid);
     if joined > 0 {
-        let (pts, _) = cloud(&members, &cands, &grid);
+        let (pts, _) = cloud(&members, cands, grid);
         cyl = fit(&pts, opts, cyl.axis.into())?;
     }
-    let (points, extra) = cloud(&members, &cands, &grid);
-    let mut axis = cyl.axis;
-    // (position along the axis, at the boundary, depth, peak) of every inlier
-    let n_inliers = cyl.inliers.iter().filter(|&&b| b).count();
-    if n_inliers < MIN_POINTS {
-        return Err(not_found(format!("only {n_inliers} points fit a cylinder")));
-    }
-    // The tool's points near its surface: the inliers, and those a little off it (near the
-    // tip's blurred edge the echo's depth strays from the surface by more than the fit's
-    // scale, yet it is the tool's).
+    Ok((body, members, cyl))
+}
+
+/// (position along the axis, at the boundary, depth, peak) of the tool's points near its
+/// surface, sorted by position: the inliers, and those a little off it (near the tip's blurred
+/// edge the echo's depth strays from the surface by more than the fit's scale, yet it is the
+/// tool's).
+fn surface_samples(
+    points: &[[f64; 3]],
+    extra: &[(bool, f32)],
+    cyl: &Cylinder,
+    dz: f64,
+) -> Result<Vec<SurfaceSample>> {
     let near = (5.0 * cyl.scale).max(0.3 * cyl.radius).max(2.0 * dz);
-    let mut s: Vec<(f64, bool, f64, f32)> = points
+    let mut s: Vec<SurfaceSample> = points
         .iter()
-        .zip(&extra)
+        .zip(extra)
         .filter_map(|(q, &(e, pk))| {
             let d = Vector3::from(*q) - cyl.point;
-            let t = d.dot(&axis);
-            let off = ((d - axis * t).norm() - cyl.radius).abs();
+            let t = d.dot(&cyl.axis);
+            let off = ((d - cyl.axis * t).norm() - cyl.radius).abs();
             (off <= near).then_some((t, e, q[2], pk))
         })
         .collect();
@@ -207,12 +274,18 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
         return Err(not_found(format!("only {} points fit a cylinder", s.len())));
     }
     s.sort_by(|a, b| a.0.total_cmp(&b.0));
+    Ok(s)
+}
+
+/// Points `axis` from the shaft to the tip and flips `s` to match: the tip is the end that
+/// does not touch the volume's boundary (both or neither: the deeper one). An end is within
+/// `band` of the body's axial extreme (where the top of a tilted shaft leaves through the top
+/// of the field its flanks, deeper, run on). Returns the axis and whether exactly one end
+/// touches the boundary.
+fn orient(s: &mut [SurfaceSample], axis: Vector3<f64>, band: f64) -> (Vector3<f64>, bool) {
     let (lo, hi) = (s[0].0, s[s.len() - 1].0);
-    // An end of the body: within 3 pixels plus a radius of its axial extreme (where the top
-    // of a tilted shaft leaves through the top of the field its flanks, deeper, run on).
-    let band = 3.0 * dx.max(dy) + cyl.radius;
     let end_of = |from_hi: bool| -> (bool, f64) {
-        let sel: Vec<&(f64, bool, f64, f32)> = s
+        let sel: Vec<&SurfaceSample> = s
             .iter()
             .filter(|t| {
                 if from_hi {
@@ -231,52 +304,17 @@ pub fn extract_tip(vol: &VolumeView<'_>, opts: &TipOptions) -> Result<TipResult>
         (false, true) => false,
         _ => z_hi >= z_lo,
     };
-    if !tip_is_hi {
-        axis = -axis;
-        s.iter_mut().for_each(|t| t.0 = -t.0);
-        s.reverse();
+    if tip_is_hi {
+        return (axis, edge_lo != edge_hi);
     }
-    let units_per_db = f64::from(stats.spread) / SPECKLE_SPREAD_DB;
-    let tip_s = tip_end(&s, dx.max(dy), EDGE_DROP_DB * units_per_db);
-    let mut tip = cyl.point + axis * tip_s;
-    if let Some((r0, _)) = opts.radius_prior_um {
-        // A known radius: the centre line lies r0 beneath the visible surface (the beam's blur
-        // flattens the visible arc and biases a free radius).
-        tip += visible_side(&points, &cyl) * (cyl.radius - r0);
-    }
-    let res = TipResult {
-        tip_um: tip.into(),
-        axis: axis.into(),
-        radius_um: cyl.radius,
-        n_points: points.len(),
-        residual_um: cyl.rms,
-        inlier_fraction: n_inliers as f64 / points.len() as f64,
-        threshold: f64::from(threshold),
-        noise_floor: f64::from(stats.floor),
-        noise_spread: f64::from(stats.spread),
-        arc_deg: cyl.arc_deg,
-        length_um: s[s.len() - 1].0 - s[0].0,
-        n_components: body.n_bodies,
-        component_fraction: body.fraction,
-        shaft_at_boundary: edge_lo != edge_hi,
-        shadow_fraction: body.shadow_fraction,
-    };
-
-    let field = [
-        (nx - 1) as f64 * dx,
-        (ny - 1) as f64 * dy,
-        (nz - 1) as f64 * dz,
-    ];
-    // The shaft leaves the field somewhere (its top may leave through the top of the field
-    // while its flanks, deeper, end inside; near a saturated zero delay its echoes may not fit).
-    let leaves = extra.iter().any(|t| t.0);
-    check(&res, field, [dx, dy, dz], opts, leaves).map_err(not_found)?;
-    Ok(res)
+    s.iter_mut().for_each(|t| t.0 = -t.0);
+    s.reverse();
+    (-axis, edge_lo != edge_hi)
 }
 
 /// The tip's position along the axis (see the module documentation, step 7): `s` holds the
 /// inliers sorted by position, the tip end last; `drop` is the edge drop in volume units.
-fn tip_end(s: &[(f64, bool, f64, f32)], pixel: f64, drop: f64) -> f64 {
+fn tip_end(s: &[SurfaceSample], pixel: f64, drop: f64) -> f64 {
     // Far end: the largest s with TIP_SUPPORT inliers within two lateral pixels behind it (a
     // thin tool sampled coarsely shows two A-scans a pixel).
     let mut far = s.len() - 1;

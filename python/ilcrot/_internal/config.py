@@ -7,6 +7,21 @@ rejects unknown keys, wrong types and out-of-range values with a :class:`ConfigE
 names the dotted key; :func:`to_toml` prints a configuration back as TOML, every key
 commented with its doc, unit and range, so that ``ilcrot scenario`` output is a valid,
 self-explaining scenario file.
+
+Why frozen dataclasses and not pydantic v2 models (decided 2026-12-15 by measurement,
+``python benchmarks/config_pydantic.py``): pydantic validates the default scenario's nested
+dataclasses 22x faster (0.73 ms against 16.3 ms), but a scenario is read once per run of
+seconds to minutes, so the 16 ms do not matter; pydantic would be a new runtime dependency
+(a compiled wheel, 144 ms of import) for every user; and what this module adds is what a
+plain pydantic model lacks: ``param(source=...)`` on every rig parameter, the rig classes'
+``ErrorSources`` switches built on :func:`dataclasses.replace`, errors naming the dotted TOML
+key, and TOML written back with every key's doc, unit and range. A JSON schema for editors
+needs no conversion: ``pydantic.TypeAdapter(Scenario).json_schema()`` reads these
+dataclasses as they are.
+
+The module is over 400 lines because reading, checking and writing the config are one
+contract (a key's type, range and comment must agree in both directions); it splits by
+direction only at the cost of that agreement.
 """
 
 from __future__ import annotations

@@ -11,19 +11,21 @@ sample types in :mod:`ilcrot.oct.checks`, the answers of a lab's hardware in
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 __all__ = [
-    "MAX_ABS", "MAX_SAMPLES", "increasing", "integer", "points", "prior", "real", "real_array", "reals",
+    "MAX_ABS", "MAX_SAMPLES", "increasing", "instance", "integer", "points", "prior", "real", "real_array", "reals",
     "samples", "vec3",
 ]
 
 #: Largest magnitude accepted: any physical length in mm or um is far below it, and squares
 #: and differences of such values cannot overflow double precision.
 MAX_ABS = 1e150
+
+T = TypeVar("T")
 
 #: Longest identification run per joint, samples (2.8 h at 1 kHz; 320 MB for four joints).
 MAX_SAMPLES = 10**7
@@ -169,3 +171,16 @@ def increasing(name: str, values: ArrayLike, *, flatten: bool = False) -> NDArra
     if not np.isfinite(arr).all() or (np.diff(arr) <= 0).any():
         raise ValueError(f"{name}: expected finite, strictly increasing values, got {arr.tolist()}")
     return arr
+
+
+def instance(name: str, value: Any, kind: type[T], *, label: str | None = None, default: T | None = None) -> T:
+    """``value`` if it is a ``kind`` (``default`` for None, where a default is given); else a
+    TypeError naming ``name`` and ``label`` (the kind's name unless given)."""
+    if value is None and default is not None:
+        return default
+    if not isinstance(value, kind):
+        what = label or kind.__name__
+        article = "an" if what[0].lower() in "aeiou" else "a"
+        none = " or None" if default is not None else ""
+        raise TypeError(f"{name}: expected {article} {what}{none}, got {type(value).__name__}")
+    return value

@@ -29,6 +29,7 @@ from collections.abc import Sequence
 from typing import Any, TextIO
 
 from ilcrot._internal.state import StateStore
+from ilcrot._internal.validate import instance
 from ilcrot._internal.validate import integer as _int
 from ilcrot.kinematic.algorithm import KinematicAlgorithm
 from ilcrot.kinematic.checkpoints import load_rounds, save_round
@@ -68,14 +69,10 @@ class KinematicILC:
 
     def __init__(self, problem: KinematicProblem, algorithm: KinematicAlgorithm | None = None,
                  safety: SafetyEnvelope | None = None) -> None:
-        if not isinstance(problem, KinematicProblem):
-            raise TypeError(f"problem: expected a KinematicProblem, got {type(problem).__name__}")
-        algorithm = KinematicAlgorithm() if algorithm is None else algorithm
-        if not isinstance(algorithm, KinematicAlgorithm):
-            raise TypeError(f"algorithm: expected a KinematicAlgorithm, got {type(algorithm).__name__}")
-        safety = SafetyEnvelope.for_robot(problem.robot) if safety is None else safety
-        if not isinstance(safety, SafetyEnvelope):
-            raise TypeError(f"safety: expected an ilcrot.kinematic.safety.SafetyEnvelope or None, got {type(safety).__name__}")
+        problem = instance("problem", problem, KinematicProblem)
+        algorithm = instance("algorithm", algorithm, KinematicAlgorithm, default=KinematicAlgorithm())
+        safety = instance("safety", safety, SafetyEnvelope, label="ilcrot.kinematic.safety.SafetyEnvelope",
+                          default=SafetyEnvelope.for_robot(problem.robot) if safety is None else None)
         self.problem = problem
         self.algorithm = algorithm
         self.safety = safety

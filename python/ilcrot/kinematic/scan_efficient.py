@@ -34,7 +34,7 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from ilcrot._internal.validate import integer, real, reals
+from ilcrot._internal.validate import instance, integer, real, reals
 from ilcrot.kinematic.design import Criterion
 from ilcrot.kinematic.identify import Identification, Loss
 from ilcrot.kinematic.problem import KinematicProblem
@@ -291,14 +291,10 @@ def start_scan_efficient(
     ``result``, bit for bit. Arguments as :func:`run_scan_efficient`."""
     from ilcrot.kinematic.scan_rounds import Rounds
 
-    if not isinstance(problem, KinematicProblem):
-        raise TypeError(f"problem: expected a KinematicProblem, got {type(problem).__name__}")
-    cfg = ScanEfficientConfig() if config is None else config
-    if not isinstance(cfg, ScanEfficientConfig):
-        raise TypeError(f"config: expected a ScanEfficientConfig, got {type(cfg).__name__}")
-    env = SafetyEnvelope.for_robot(problem.robot) if safety is None else safety
-    if not isinstance(env, SafetyEnvelope):
-        raise TypeError(f"safety: expected a SafetyEnvelope, got {type(env).__name__}")
+    problem = instance("problem", problem, KinematicProblem)
+    cfg = instance("config", config, ScanEfficientConfig, default=ScanEfficientConfig())
+    env = instance("safety", safety, SafetyEnvelope,
+                   default=SafetyEnvelope.for_robot(problem.robot) if safety is None else None)
     if progress is not None and not callable(getattr(progress, "write", None)):
         raise TypeError(f"progress: expected a text stream with write() or None, got {type(progress).__name__}")
     return Rounds(problem, cfg, env, progress)

@@ -35,6 +35,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot._internal.config import param
+from ilcrot._internal.validate import instance
 from ilcrot.sim.sources import ErrorSources
 
 __all__ = ["ArtefactParams", "BeamParams", "OctScanner", "ToolParams"]
@@ -190,12 +191,6 @@ class ArtefactParams(ErrorSources):
     }
 
 
-def _dataclass(value: Any, cls: type, name: str) -> Any:
-    if not isinstance(value, cls):
-        raise TypeError(f"{name}: expected an ilcrot.sim.{cls.__name__}, got {type(value).__name__}")
-    return value
-
-
 class OctScanner:
     """Forward model and tip extraction for one scan field of ``shape`` voxels.
 
@@ -239,15 +234,15 @@ class OctScanner:
         if vox.shape != (3,) or not (np.isfinite(vox).all() and (vox > 0).all()):
             raise ValueError(f"voxel_um: expected 3 positive voxel sizes, got {voxel_um!r}")
         self.voxel_um = vox
-        self.beam: BeamParams = _dataclass(beam or BeamParams(), BeamParams, "beam")
-        tl: ToolParams = _dataclass(tool or ToolParams(), ToolParams, "tool")
+        self.beam: BeamParams = instance("beam", beam, BeamParams, label="ilcrot.sim.BeamParams", default=BeamParams())
+        tl: ToolParams = instance("tool", tool, ToolParams, label="ilcrot.sim.ToolParams", default=ToolParams())
         if radius_um is not None:
             r = float(radius_um)
             if not (math.isfinite(r) and r > 0):
                 raise ValueError(f"radius_um: expected a positive radius, got {radius_um!r}")
             tl = dataclasses.replace(tl, tip_radius_um=r)
         self.tool: ToolParams = tl
-        self.artefacts: ArtefactParams = _dataclass(artefacts or ArtefactParams(), ArtefactParams, "artefacts")
+        self.artefacts: ArtefactParams = instance("artefacts", artefacts, ArtefactParams, label="ilcrot.sim.ArtefactParams", default=ArtefactParams())
         clearance = float(retina_clearance_um)
         if not (math.isfinite(clearance) and clearance >= 0):
             raise ValueError(f"retina_clearance_um: expected a finite depth >= 0, got {retina_clearance_um!r}")

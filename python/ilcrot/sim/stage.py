@@ -18,6 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ilcrot import _core
+from ilcrot._internal.validate import instance
 from ilcrot.robot import Robot
 from ilcrot.sim.drift import DriftState, OctDrift, RigTiming, SimClock
 from ilcrot.sim.transmission import JointTransmission, Transmission
@@ -90,14 +91,6 @@ def rotation(rotvec: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.asarray(_core.rotation_from_rotvec(np.ascontiguousarray(rotvec, dtype=np.float64)))
 
 
-def _part(name: str, value: Any, kind: type, default: Any) -> Any:
-    if value is None:
-        return default
-    if not isinstance(value, kind):
-        raise TypeError(f"{name}: expected an ilcrot.sim.{kind.__name__} or None, got {type(value).__name__}")
-    return value
-
-
 class RobotStage:
     """The transmission, the clock and the drift of one rig (see the module docs).
 
@@ -111,9 +104,9 @@ class RobotStage:
     """
 
     def __init__(self, transmission: Transmission | None, drift: OctDrift | None, timing: RigTiming | None, seed: int) -> None:
-        self.transmission: Transmission = _part("transmission", transmission, Transmission, Transmission().ideal())
-        self.drift: OctDrift = _part("drift", drift, OctDrift, OctDrift().ideal())
-        self.timing: RigTiming = _part("timing", timing, RigTiming, RigTiming())
+        self.transmission: Transmission = instance("transmission", transmission, Transmission, label="ilcrot.sim.Transmission", default=Transmission().ideal())
+        self.drift: OctDrift = instance("drift", drift, OctDrift, label="ilcrot.sim.OctDrift", default=OctDrift().ideal())
+        self.timing: RigTiming = instance("timing", timing, RigTiming, label="ilcrot.sim.RigTiming", default=RigTiming())
         self.clock = SimClock()
         self._joints = JointTransmission(self.transmission, seed)
         self._drift = DriftState(self.drift, self.clock, seed)
