@@ -19,7 +19,7 @@
 //! large against the points' spread across the axis that the arc is flat.
 
 use crate::error::{OctError, Result};
-use crate::pca::{check_points, fix_sign, pca};
+use crate::pca::{check_points, fix_sign, pca, Pca};
 use crate::speckle::{mix, open_unit, Stream};
 use nalgebra::{Matrix5, Vector3, Vector5};
 
@@ -235,6 +235,46 @@ fn refine(pts: &[Vector3<f64>], s: &mut State, prior: Option<(f64, f64)>) -> f64
     scale
 }
 
+/// The best of the refined starting axes (the hint, then the principal axes), by the median
+/// absolute residual: (score, state, robust scale), or None if no start converges.
+fn best_start(pts: &[Vector3<f64>], p: &Pca, opts: &FitOptions) -> Option<(f64, State, f64)> {
+    let mut starts: Vec<Vector3<f64>> = Vec::new();
+    if let Some(h) = opts.axis_hint {
+        let h = Vector3::from(h);
+        if h.norm().is_finite() && h.norm() > 0.0 {
+            starts.push(h.normalize());
+        }
+    }
+    starts.extend((0..3).map(|k| p.axes.row(k).transpose()));
+    // Each start's least-median circle ranks it; only starts whose circle is within
+    // START_SLACK of the best one are refined (a wrong axis gives a far worse circle).
+    let mut circles: Vec<(f64, State)> = starts
+        .into_iter()
+        .filter_map(|a| circle_start(pts, a, p.mean))
+        .collect();
+    circles.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let best_circle = circles.first().map_or(0.0, |c| c.0);
+    let mut best: Option<(f64, State, f64)> = None;
+    let mut res = vec![0.0; pts.len()];
+    for (circle_score, mut s) in circles {
+        if best.is_some() && circle_score > START_SLACK * best_circle {
+            continue;
+        }
+        let scale = refine(pts, &mut s, opts.radius_prior);
+        if !(s.r.is_finite() && s.r > 0.0 && s.a.iter().all(|v| v.is_finite())) {
+            continue;
+        }
+        for (r, q) in res.iter_mut().zip(pts) {
+            *r = residual(q, &s);
+        }
+        let score = median_abs(&mut res);
+        if best.as_ref().is_none_or(|b| score < b.0) {
+            best = Some((score, s, scale));
+        }
+    }
+    best
+}
+
 /// Fits a cylinder to `points` (at least 6, finite, in any consistent unit).
 ///
 /// Returns [`OctError::Degenerate`] when the points do not determine a cylinder: collinear,
@@ -261,40 +301,7 @@ pub fn fit_cylinder(points: &[[f64; 3]], opts: &FitOptions) -> Result<Cylinder> 
             p.variances[2]
         )));
     }
-    let mut starts: Vec<Vector3<f64>> = Vec::new();
-    if let Some(h) = opts.axis_hint {
-        let h = Vector3::from(h);
-        if h.norm().is_finite() && h.norm() > 0.0 {
-            starts.push(h.normalize());
-        }
-    }
-    starts.extend((0..3).map(|k| p.axes.row(k).transpose()));
-    // Each start's least-median circle ranks it; only starts whose circle is within
-    // START_SLACK of the best one are refined (a wrong axis gives a far worse circle).
-    let mut circles: Vec<(f64, State)> = starts
-        .into_iter()
-        .filter_map(|a| circle_start(&pts, a, p.mean))
-        .collect();
-    circles.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let best_circle = circles.first().map_or(0.0, |c| c.0);
-    let mut best: Option<(f64, State, f64)> = None;
-    let mut res = vec![0.0; pts.len()];
-    for (circle_score, mut s) in circles {
-        if best.is_some() && circle_score > START_SLACK * best_circle {
-            continue;
-        }
-        let scale = refine(&pts, &mut s, opts.radius_prior);
-        if !(s.r.is_finite() && s.r > 0.0 && s.a.iter().all(|v| v.is_finite())) {
-            continue;
-        }
-        for (r, q) in res.iter_mut().zip(&pts) {
-            *r = residual(q, &s);
-        }
-        let score = median_abs(&mut res);
-        if best.as_ref().is_none_or(|b| score < b.0) {
-            best = Some((score, s, scale));
-        }
-    }
+    let best = best_start(&pts, &p, opts);
     let Some((_, s, scale)) = best else {
         return Err(degenerate(
             "no cylinder fits: the points are collinear or coincident".into(),
