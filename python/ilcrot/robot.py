@@ -11,6 +11,10 @@ pointing shaft -> tip::
     pose = robot.pose(q)
     needle_axis = pose[:3, 2]          # unit, shaft -> tip, base frame
     tip = pose[:3, 3]                  # == robot.tip(q), mm
+
+The module is over 400 lines because it is one public unit, ``ilcrot.robot``: the robot and
+the error model it is built from, most of the length their parameters' documentation; the
+numerics are in ``crates/ilc_core``.
 """
 
 from __future__ import annotations

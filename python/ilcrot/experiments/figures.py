@@ -21,7 +21,7 @@ function                  what it shows                                         
 from __future__ import annotations
 
 import textwrap
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -188,7 +188,7 @@ def rms_per_iteration(
     threshold_um: float | None = 30.0,
     threshold_label: str | None = None,
     label: str = "ilcrot (simulation)",
-    extra: dict[str, ArrayLike] | None = None,
+    extra: Mapping[str, ArrayLike] | None = None,
     path: str | Path | None = None,
 ) -> Figure:
     """RMS tip error per kinematic-ILC iteration (paper Fig. 7); index 0 = before learning.
