@@ -19,12 +19,19 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ilcrot._internal.validate import integer, real
 from ilcrot.hardware import ScanRejected
 from ilcrot.robot import Robot
 from ilcrot.sim.drift import OctDrift, RigTiming
 from ilcrot.sim.scanner import OctScanner
-from ilcrot._internal.validate import real
-from ilcrot.sim.stage import RigSensor, RobotStage, ScanStats, check_robot, joints, rotation
+from ilcrot.sim.stage import (
+    RigSensor,
+    RobotStage,
+    ScanStats,
+    check_robot,
+    joints,
+    rotation,
+)
 from ilcrot.sim.transmission import Transmission
 
 __all__ = ["SimulatedOct", "default_oct_from_robot"]
@@ -133,7 +140,9 @@ class SimulatedOct(RigSensor):
         drift: OctDrift | None = None,
         timing: RigTiming | None = None,
     ) -> None:
-        from ilcrot import oct as _oct  # the OCT area; imported lazily so direct runs skip it
+        from ilcrot import (
+            oct as _oct,  # the OCT area; imported lazily so direct runs skip it
+        )
 
         self._args = {k: v for k, v in locals().items() if k not in ("self", "_oct", "__class__")}
         self._oct = _oct
@@ -164,8 +173,7 @@ class SimulatedOct(RigSensor):
         self._seed = int(seed)
         self.stage = RobotStage(Transmission() if transmission is None else transmission,
                                 OctDrift() if drift is None else drift, timing, self._seed)
-        if isinstance(max_retries, bool) or not isinstance(max_retries, (int, np.integer)) or max_retries < 0:
-            raise ValueError(f"max_retries: expected an int >= 0, got {max_retries!r}")
+        integer("max_retries", max_retries, 0)
         self.max_retries = int(max_retries)
         self.max_residual_um = real("max_residual_um", max_residual_um, lo=0.0)
         self.min_inlier_fraction = real("min_inlier_fraction", min_inlier_fraction, lo=0.0)

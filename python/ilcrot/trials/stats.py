@@ -16,15 +16,13 @@ from __future__ import annotations
 import math
 from statistics import NormalDist
 
+from ilcrot._internal.validate import integer
+
 __all__ = ["wilson_interval", "fisher_exact"]
 
 
 def _count(name: str, value: object) -> int:
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise TypeError(f"{name}: expected a non-negative int, got {value!r}")
-    if value < 0:
-        raise ValueError(f"{name}: expected a non-negative int, got {value}")
-    return value
+    return integer(name, value, 0)
 
 
 def wilson_interval(successes: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
