@@ -179,3 +179,12 @@ pub fn check_finite(name: &str, v: &[f64]) -> PyResult<()> {
         )))
     }
 }
+
+/// Rows of an (N, 3) array as points; another shape is a `ValueError` naming `name`.
+pub fn points_of(a: &numpy::PyReadonlyArray2<'_, f64>, name: &str) -> PyResult<Vec<[f64; 3]>> {
+    let v = a.as_array();
+    if v.ncols() != 3 {
+        return Err(shape_err(name, "(N, 3)".into(), v.shape()));
+    }
+    Ok(v.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+}

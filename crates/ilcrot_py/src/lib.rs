@@ -15,6 +15,7 @@ mod identify;
 mod kinematic_ilc;
 mod kinematics;
 mod oct;
+mod oct_results;
 mod trials;
 
 /// The native core of ilcrot.
