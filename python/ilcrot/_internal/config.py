@@ -7,6 +7,21 @@ rejects unknown keys, wrong types and out-of-range values with a :class:`ConfigE
 names the dotted key; :func:`to_toml` prints a configuration back as TOML, every key
 commented with its doc, unit and range, so that ``ilcrot scenario`` output is a valid,
 self-explaining scenario file.
+
+Why frozen dataclasses and not pydantic v2 models (decided 2026-12-15 by measurement,
+``python benchmarks/config_pydantic.py``): pydantic validates the default scenario's nested
+dataclasses 22x faster (0.73 ms against 16.3 ms), but a scenario is read once per run of
+seconds to minutes, so the 16 ms do not matter; pydantic would be a new runtime dependency
+(a compiled wheel, 144 ms of import) for every user; and what this module adds is what a
+plain pydantic model lacks: ``param(source=...)`` on every rig parameter, the rig classes'
+``ErrorSources`` switches built on :func:`dataclasses.replace`, errors naming the dotted TOML
+key, and TOML written back with every key's doc, unit and range. A JSON schema for editors
+needs no conversion: ``pydantic.TypeAdapter(Scenario).json_schema()`` reads these
+dataclasses as they are.
+
+The module is over 400 lines because reading, checking and writing the config are one
+contract (a key's type, range and comment must agree in both directions); it splits by
+direction only at the cost of that agreement.
 """
 
 from __future__ import annotations
@@ -14,16 +29,17 @@ from __future__ import annotations
 import dataclasses
 import math
 import re
+import sys
 import types
 import typing
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
-try:  # Python >= 3.11
+if sys.version_info >= (3, 11):
     import tomllib
-except ModuleNotFoundError:  # pragma: no cover - exercised on 3.10 only
-    import tomli as tomllib  # type: ignore[no-redef]
+else:  # pragma: no cover - exercised on 3.10 only
+    import tomli as tomllib
 
 __all__ = ["ConfigError", "Source", "param", "from_dict", "to_dict", "to_toml", "load_toml", "replace", "sources"]
 
@@ -128,7 +144,7 @@ def _coerce(key: str, tp: Any, value: Any, meta: Mapping[str, Any], base: Any = 
         if value not in allowed or isinstance(value, bool) != any(isinstance(a, bool) for a in allowed if a == value):
             raise ConfigError(f"{key}: expected one of {', '.join(map(repr, allowed))}, got {value!r}")
         return value
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         if isinstance(value, tp):
             return value
         if not isinstance(value, Mapping):
