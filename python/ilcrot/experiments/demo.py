@@ -30,7 +30,6 @@ from typing import Any, TextIO
 import numpy as np
 from numpy.typing import NDArray
 
-from ilcrot import oct as oct_
 from ilcrot._core import __version__
 from ilcrot.dynamic import result_json
 from ilcrot._internal.workers import ignore_sigint
