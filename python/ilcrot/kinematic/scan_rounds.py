@@ -273,6 +273,12 @@ class Rounds:
         # One scan's error: the non-repeatable noise once repeats show it (the fit's residual
         # noise also holds what the model cannot explain).
         noise = float(np.linalg.norm(self.field_noise_mm if checked and self.cfg.correct else self.model.noise_um * 1e-3)) * 1e3
+        # Measured against what one scan of a re-approached pose scatters by, where that is
+        # less: the field's noise can be inflated by structure the model has not explained yet,
+        # and a target or an uncertainty taken from it stops the run with that structure still
+        # in the table.
+        if checked:
+            noise = min(noise, float(np.linalg.norm(self.repeat_noise_mm)) * 1e3)
         target = cfg.target_um if cfg.target_um is not None else 0.5 * noise
         if rms + 2.0 * sigma <= target and checked:
             return f"the predicted table error {rms:.2f} +- {sigma:.2f} um is below the target {target:.2f} um", none, []
