@@ -14,7 +14,7 @@ def test_the_first_session_in_the_readme_runs() -> None:
     assert match, "README has no first-session code block"
     namespace: dict[str, object] = {}
     exec(compile(match.group(1), str(README), "exec"), namespace)  # noqa: S102 - our own README
-    # the paper rig's scanner measures each tip to a few µm (achieved: 11.6 µm after 4 updates)
+    # the paper rig's scanner measures each tip to ~7 µm a lateral axis (achieved: 15.1 µm after 4 updates)
     assert namespace["run"].rms_um[-1] < 25.0  # type: ignore[attr-defined]
 
 
