@@ -27,7 +27,7 @@ HELP = "fault-injection campaign: seeded faulty kinematic-ILC runs, checked for 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     """Register the command's arguments."""
-    parser.add_argument("--runs", type=int, default=200, help="runs, cycling through the six fault kinds (default 200)")
+    parser.add_argument("--runs", type=int, default=200, help="runs, cycling through the fault kinds (default 200)")
     parser.add_argument("--seed", type=int, default=0, help="master seed of the campaign (default 0)")
     parser.add_argument("--iterations", type=int, default=None,
                         help=f"kinematic ILC updates per run, 1..{MAX_ITERATIONS} (default: the scenario's with --config, else 4)")
