@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -32,7 +31,7 @@ from ilcrot.sim.sensors import default_oct_from_robot
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _oct_scenes import BASE_TIP_UM, consistency, hexapod_offsets, swept_source_scan  # noqa: E402
-from bench_oct import scipy_pipeline  # noqa: E402
+from bench_oct import _best_ms, scipy_pipeline  # noqa: E402
 
 TRUTH = ilcrot.Robot.iriss(ilcrot.IrissErrors.default())
 NOMINAL = ilcrot.Robot.iriss()
@@ -123,15 +122,6 @@ def test_extract_tip_256x256x512_artefacts_8bit_scipy(benchmark, big) -> None:
 
 
 # --- tables -----------------------------------------------------------------------------------
-
-
-def _best_ms(fn: Callable[[], object], repeat: int) -> float:
-    best = np.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return 1e3 * best
 
 
 def rig_figures(scans: int, seeds: int) -> None:

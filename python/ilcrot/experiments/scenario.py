@@ -108,11 +108,6 @@ class OctScenario:
                "per-scan noise 5-10 um lateral, 3-5 um axial",
     )
 
-    @property
-    def radius_um(self) -> float:
-        """Radius of the tool's tip (µm): ``tool.tip_radius_um``."""
-        return float(self.tool.tip_radius_um)
-
     def scanner(self) -> OctScanner:
         """The rig's scanner: this sampling, beam, tool and artefacts."""
         return OctScanner(shape=self.shape, voxel_um=self.voxel_um, beam=self.beam, tool=self.tool, artefacts=self.artefacts)

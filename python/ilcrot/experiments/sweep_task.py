@@ -127,10 +127,10 @@ def draw(
         (first iteration with q4 ≤ 1° and q1, q2 ≤ 0.1°, -1: never); ``dyn_feasible``,
         ``dyn_converged`` (the convergence certificate); ``warnings`` (how many the run gave).
     """
-    from ilcrot.experiments.demo import fast_trajectory, register_scanner
+    from ilcrot.experiments.pipeline import build_sensor, fast_trajectory
     from ilcrot.dynamic.loop import DynamicILC, DynamicProblem
     from ilcrot.kinematic.loop import KinematicILC, KinematicProblem
-    from ilcrot.sim.sensors import DirectSensor, SimulatedOct
+    from ilcrot.sim.sensors import DirectSensor
     from ilcrot.sim.servo import SimulatedServo
 
     if measure not in ("direct", "oct"):
@@ -147,10 +147,10 @@ def draw(
         warnings.simplefilter("always")
         home = np.asarray(KinematicProblem(nominal, DirectSensor(truth)).home)
         if measure == "oct":
-            sensor: Any = SimulatedOct(
-                truth, nominal, seed=sc.seed, scanner=sc.effective().oct.scanner(), registration_error_deg=1.0, registration_error_um=200.0,
-            )
-            register_scanner(sensor, nominal, home, sc)
+            # The scenario's whole rig (scanner, transmission, drift, clock), from the rough set-up
+            # registration that register_scanner then fits, as the demo builds it.
+            rig = sc.effective()
+            sensor: Any = build_sensor(rig.replace(oct=dataclasses.replace(rig.oct, measure="oct")), truth, nominal, home)[0]
         else:
             sensor = DirectSensor(truth, noise_um=sc.oct.direct_noise_um, seed=sc.seed)
         problem = KinematicProblem(nominal, sensor, grid=sc.kinematic.grid, home=home, truth=truth)

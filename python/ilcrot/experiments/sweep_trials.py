@@ -10,6 +10,7 @@ size, the count of every mode per arm (``<arm>_<mode>``) and the modes eye by ey
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import sys
 import warnings
@@ -20,7 +21,7 @@ import numpy as np
 
 from ilcrot.experiments.scenario import Scenario
 from ilcrot.kinematic.loop import ConvergenceWarning, KinematicILC, KinematicProblem, KinematicRun
-from ilcrot.sim.sensors import DirectSensor, SimulatedOct
+from ilcrot.sim.sensors import DirectSensor
 from ilcrot.trials import ARMS, MODES, ArmPath, EyePopulation, Procedure, Rig, arm_paths, draw_eyes, simulate
 from ilcrot.trials.stats import fisher_exact, wilson_interval
 
@@ -33,7 +34,7 @@ def learned_run(scenario: Scenario, *, measure: str | None = None, progress: Tex
     """The kinematic ILC of ``scenario`` as ``ilcrot demo`` runs it: OCT registration then the
     loop with the OCT (``measure = "oct"``), or the true tip plus noise (``"direct"``); default:
     the scenario's ``oct.measure``."""
-    from ilcrot.experiments.demo import register_scanner
+    from ilcrot.experiments.pipeline import build_sensor
 
     how = scenario.oct.measure if measure is None else measure
     if how not in ("oct", "direct"):
@@ -42,10 +43,9 @@ def learned_run(scenario: Scenario, *, measure: str | None = None, progress: Tex
     home = np.asarray(KinematicProblem(nominal, DirectSensor(truth)).home)
     sensor: Any
     if how == "oct":
-        o = scenario.oct
-        sensor = SimulatedOct(truth, nominal, seed=scenario.seed, shape=o.shape, voxel_um=o.voxel_um, radius_um=o.radius_um,
-                              registration_error_deg=1.0, registration_error_um=200.0)
-        register_scanner(sensor, nominal, home, scenario)
+        # The scenario's whole rig (scanner, transmission, drift, clock), as the demo builds it.
+        rig = scenario.effective()
+        sensor = build_sensor(rig.replace(oct=dataclasses.replace(rig.oct, measure="oct")), truth, nominal, home)[0]
     else:
         sensor = DirectSensor(truth, noise_um=scenario.oct.direct_noise_um, seed=scenario.seed)
     problem = KinematicProblem(nominal, sensor, grid=scenario.kinematic.grid, home=home, truth=truth)
