@@ -15,6 +15,8 @@
 #                                                 only with MUTANTS_STRICT=1
 #   scripts/mutants.sh score  [CRATE...]          caught / viable per crate over the shards run
 #
+# Mutants build in the `mutants` profile (.cargo/mutants.toml; opt-level 1, debug assertions
+# on): ~4 s a mutant on a quiet 2-core machine.
 # Shards are round-robin (mutant i on shard i mod N), so any one shard is a sample spread over
 # every file of the crate. Each shard writes target/mutants/CRATE/K-of-N/mutants.out; a shard whose outcomes.json is
 # complete is not run again. The cores' test suites run under mutation with the exhaustive
@@ -66,7 +68,8 @@ run)
         # one tree, so one job; the built target stands for the baseline (its tests passed)
         args+=(--in-place --baseline skip --timeout 120)
     else
-        args+=(--jobs 1 --baseline run --copy-target true)
+        # MUTANTS_JOBS copies of the tree build and test mutants side by side (default 1)
+        args+=(--jobs "${MUTANTS_JOBS:-1}" --baseline run --copy-target true)
     fi
     # shellcheck disable=SC2206
     [ -n "${MUTANTS_TEST_ARGS:-}" ] && args+=(-- ${MUTANTS_TEST_ARGS})
@@ -107,8 +110,11 @@ diff)
         cargo install --locked --quiet cargo-mutants
     fi
     status=0
-    timeout "${MUTANTS_DIFF_BUDGET_S:-300}" "${NICE[@]}" cargo mutants --no-shuffle --jobs 1 --baseline skip \
-        --timeout 120 --in-diff target/mutants.diff --output target/mutants/diff || status=$?
+    # in place, in the test profile: CI's clone is disposable and its `cargo test` step has
+    # already built that profile, so no dependency is rebuilt within the budget (each mutant
+    # is restored before the next)
+    timeout "${MUTANTS_DIFF_BUDGET_S:-300}" "${NICE[@]}" cargo mutants --no-shuffle --in-place --baseline skip \
+        --profile test --timeout 120 --in-diff target/mutants.diff --output target/mutants/diff || status=$?
     missed=target/mutants/diff/mutants.out/missed.txt
     if [ -s "$missed" ]; then
         echo "mutants.sh diff: mutants of this change that no test catches:" >&2
