@@ -18,7 +18,7 @@
 # Mutants build in the `mutants` profile (.cargo/mutants.toml; opt-level 1, debug assertions
 # on): ~4 s a mutant on a quiet 2-core machine.
 # Shards are round-robin (mutant i on shard i mod N), so any one shard is a sample spread over
-# every file of the crate. Each shard writes target/mutants/CRATE/K-of-N/mutants.out; a shard whose outcomes.json is
+# every file of the crate. Each shard writes target/mutation/CRATE/K-of-N/mutants.out; a shard whose outcomes.json is
 # complete is not run again. The cores' test suites run under mutation with the exhaustive
 # no-panic fuzz shrunk to 64 cases (NO_PANIC_CASES; it checks that bad input gives an error,
 # and at 4096 cases it alone takes most of a mutant's test time) and proptest's own cases as
@@ -53,7 +53,7 @@ run)
     crate="${2:?crate}"
     shard="${3:-1/1}"
     file="${4:-}"
-    out="target/mutants/$crate/${shard/\//-of-}${file:+-$(basename "$file" .rs)}"
+    out="target/mutation/$crate/${shard/\//-of-}${file:+-$(basename "$file" .rs)}"
     if [ -f "$out/mutants.out/outcomes.json" ] && grep -q '"end_time"' "$out/mutants.out/outcomes.json"; then
         echo "mutants.sh: $out already done" >&2
         exit 0
@@ -114,8 +114,8 @@ diff)
     # already built that profile, so no dependency is rebuilt within the budget (each mutant
     # is restored before the next)
     timeout "${MUTANTS_DIFF_BUDGET_S:-300}" "${NICE[@]}" cargo mutants --no-shuffle --in-place --baseline skip \
-        --profile test --timeout 120 --in-diff target/mutants.diff --output target/mutants/diff || status=$?
-    missed=target/mutants/diff/mutants.out/missed.txt
+        --profile test --timeout 120 --in-diff target/mutants.diff --output target/mutation/diff || status=$?
+    missed=target/mutation/diff/mutants.out/missed.txt
     if [ -s "$missed" ]; then
         echo "mutants.sh diff: mutants of this change that no test catches:" >&2
         cat "$missed" >&2
@@ -134,7 +134,7 @@ score)
 import json, pathlib, sys
 for crate in sys.argv[1:]:
     counts = {}
-    for f in sorted(pathlib.Path("target/mutants", crate).glob("*/mutants.out/outcomes.json")):
+    for f in sorted(pathlib.Path("target/mutation", crate).glob("*/mutants.out/outcomes.json")):
         run = {}
         for o in json.loads(f.read_text())["outcomes"]:
             if o["scenario"] == "Baseline":
