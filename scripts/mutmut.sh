@@ -8,7 +8,7 @@
 #                                        (mutants already tested against the same tests are not
 #                                        run again; a killed one stays killed)
 #   scripts/mutmut.sh score [MODULE...]  mutants | killed | survived | timeout | score per module
-#   scripts/mutmut.sh survivors MODULE   the diff of every surviving mutant
+#   scripts/mutmut.sh survivors MODULE   the diff of every surviving mutant (not while MODULE runs)
 #
 # mutmut 2 mutates the source file in place (and restores it after each mutant), so the
 # compiled extension beside the package is the one every mutant imports; do not edit or commit
@@ -33,17 +33,17 @@ spec() {
         tests="tests/test_safety.py tests/test_faults.py tests/test_kinematic.py" ;;
     safety) files=$K/safety.py
         funcs="SafetyEnvelope.__post_init__,SafetyEnvelope.for_robot,SafetyEnvelope.check_table,SafetyEnvelope.inside,limit_step,row_fit"
-        tests="tests/test_safety.py tests/test_kinematic.py" ;;
+        tests="tests/test_safety_envelope_bounds.py tests/test_safety.py tests/test_kinematic.py" ;;
     stopping) files=$K/algorithm.py,$K/workspace.py
         funcs="KinematicAlgorithm.gain,KinematicAlgorithm.at_floor,KinematicAlgorithm.stop,KinematicWorkspace.finished"
-        tests="tests/test_kinematic.py tests/test_safety.py tests/test_kinematic_state.py" ;;
+        tests="tests/test_stopping_rules.py tests/test_kinematic.py tests/test_safety.py tests/test_kinematic_state.py" ;;
     scan_efficient) files=$K/scan_rounds.py; funcs="Rounds._next,Rounds.finished,Rounds.step"
         tests="tests/test_scan_efficient.py" ;;
     dyn_saturation) files=$D/learning.py,$D/saturation.py; funcs=""
         tests="tests/test_dynamic_saturation_rules.py tests/test_dynamic_saturation.py tests/test_dynamic.py" ;;
     dyn_gain) files=$D/workspace.py
         funcs="DynamicWorkspace._gains,DynamicWorkspace._nonrepeatable,DynamicWorkspace._output_segments,DynamicWorkspace.step"
-        tests="tests/test_dynamic.py tests/test_dynamic_saturation.py" ;;
+        tests="tests/test_dynamic_gain_rules.py tests/test_dynamic.py tests/test_dynamic_saturation.py" ;;
     *) echo "mutmut.sh: unknown module '$1'; expected one of ${MODULES[*]}" >&2; exit 64 ;;
     esac
 }
@@ -136,6 +136,14 @@ survivors)
     have
     m="${2:?module}"
     spec "$m"
+    # `mutmut show` re-reads the source into the cache: on a file holding a mutant it would
+    # record the mutant's lines and break the run in progress
+    for f in ${files//,/ }; do
+        if [ -f "$f.bak" ]; then
+            echo "mutmut.sh survivors: $f is being mutated (a run is in progress); wait for it" >&2
+            exit 75
+        fi
+    done
     dir="$ROOT/target/mutmut/$m"
     ids=$(python3 - "$dir/.mutmut-cache" <<'PY'
 import sqlite3, sys

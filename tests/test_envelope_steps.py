@@ -85,7 +85,6 @@ def test_an_error_growing_at_more_than_a_fifth_of_the_points_above_the_noise_is_
         v = _diverge(s, h, [0.22] * 3 + [0.2] * 7, before)  # 3 of 10 grew by 10 %
     assert v == ["iteration 3: the error grew at 3 of 10 grid points with errors above the noise; "
                  "learning_gain=1 is too large for this plant"]
-    assert caught[0].filename == __file__  # reported where the check was called from
     assert h.halvings == 1
     h2 = _history(10)
     assert _diverge(s, h2, [0.22] * 2 + [0.2] * 8, before) == []  # 2 of 10: not more than a fifth
@@ -118,7 +117,56 @@ def test_the_gain_is_halved_max_halvings_times_then_the_run_stops() -> None:
     last = h.decisions[-1]
     assert (last.iteration, last.action, last.depth_index, last.roll_index, last.detail) == (2, "stopped", None, None, reason)
     assert str(caught[0].message) == f"kinematic ILC stopped: {reason}"
-    assert caught[0].filename == __file__
+
+
+def test_the_envelope_warns_from_where_its_check_was_called() -> None:
+    s, h = _Steps(safety=SafetyEnvelope(max_halvings=0)), _history(10)
+    with pytest.warns(UserWarning) as caught:
+        s._check_divergence(h, 1, np.full(10, 0.4), np.full(10, 0.2), NOISE_MM, [])
+    assert [w.category.__name__ for w in caught] == ["ConvergenceWarning", "SafetyWarning"]
+    assert [(w.filename, w.lineno) for w in caught] == [(__file__, caught[0].lineno)] * 2
+    assert caught[0].lineno == test_the_envelope_warns_from_where_its_check_was_called.__code__.co_firstlineno + 3
+
+
+def _halvings(now: float, before: float) -> int:
+    """Halvings after one check of a single point (its RMS is its error, exactly)."""
+    h = _history(1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        _diverge(_Steps(), h, [now], [before])
+    return h.halvings
+
+
+def test_the_rms_must_rise_past_the_ratio_and_past_ten_sigma_strictly() -> None:
+    assert _halvings(1.2 * 0.09, 0.09) == 0  # exactly divergence_ratio times
+    assert _halvings(1.2 * 0.09 * (1 + 1e-12), 0.09) == 1
+    assert _halvings(10.0 * NOISE_MM, 0.05) == 0  # exactly 10 sigma
+    assert _halvings(10.5 * NOISE_MM, 0.05) == 1
+
+
+def test_growth_counts_strictly_beyond_five_percent_at_points_strictly_above_ten_sigma() -> None:
+    s = _Steps()
+    before = [0.2] * 10
+    h = _history(10)
+    assert _diverge(s, h, [1.05 * 0.2] * 3 + [0.2] * 7, before) == [] and h.halvings == 0
+    # 10.5 sigma before counts as above the noise (growth x1.095: no RMS divergence)
+    with pytest.warns(UserWarning):
+        assert len(_diverge(s, h, [0.115] * 10, [0.105] * 10)) == 1
+    # a single point above the noise that grew is a fifth and more of one
+    h1 = _history(10)
+    with pytest.warns(UserWarning):
+        assert len(_diverge(s, h1, [0.22] + [0.05] * 9, [0.2] + [0.05] * 9)) == 1
+    assert h1.halvings == 1
+
+
+def test_each_divergence_halves_the_gain_again_until_max_halvings() -> None:
+    s, h = _Steps(safety=SafetyEnvelope(max_halvings=2)), _history(1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for k in (1, 2, 3):
+            _diverge(s, h, [0.5], [0.2], k=k)
+    assert (h.halvings, h.gain) == (2, 0.25)
+    assert [d.action for d in h.decisions] == ["gain_halved", "gain_halved", "stopped"]
 
 
 def _responsive(s: _Steps, h: RunHistory, motion: np.ndarray, moved: np.ndarray, k: int = 2) -> None:
