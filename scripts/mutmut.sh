@@ -8,7 +8,7 @@
 #                                        (mutants already tested against the same tests are not
 #                                        run again; a killed one stays killed)
 #   scripts/mutmut.sh score [MODULE...]  mutants | killed | survived | timeout | score per module
-#   scripts/mutmut.sh survivors MODULE   the diff of every surviving mutant (not while MODULE runs)
+#   scripts/mutmut.sh survivors MODULE   the diff of every surviving mutant
 #
 # mutmut 2 mutates the source file in place (and restores it after each mutant), so the
 # compiled extension beside the package is the one every mutant imports; do not edit or commit
@@ -30,7 +30,7 @@ spec() {
     envelope) files=$K/envelope.py; funcs=""
         tests="tests/test_envelope_steps.py tests/test_safety.py tests/test_kinematic.py tests/test_faults.py" ;;
     gating) files=$K/gating.py; funcs=""
-        tests="tests/test_safety.py tests/test_faults.py tests/test_kinematic.py" ;;
+        tests="tests/test_gating_rules.py tests/test_safety.py tests/test_faults.py tests/test_kinematic.py" ;;
     safety) files=$K/safety.py
         funcs="SafetyEnvelope.__post_init__,SafetyEnvelope.for_robot,SafetyEnvelope.check_table,SafetyEnvelope.inside,limit_step,row_fit"
         tests="tests/test_safety_envelope_bounds.py tests/test_safety.py tests/test_kinematic.py" ;;
@@ -38,7 +38,7 @@ spec() {
         funcs="KinematicAlgorithm.gain,KinematicAlgorithm.at_floor,KinematicAlgorithm.stop,KinematicWorkspace.finished"
         tests="tests/test_stopping_rules.py tests/test_kinematic.py tests/test_safety.py tests/test_kinematic_state.py" ;;
     scan_efficient) files=$K/scan_rounds.py; funcs="Rounds._next,Rounds.finished,Rounds.step"
-        tests="tests/test_scan_efficient.py" ;;
+        tests="tests/test_scan_efficient_stop.py tests/test_scan_efficient.py" ;;
     dyn_saturation) files=$D/learning.py,$D/saturation.py; funcs=""
         tests="tests/test_dynamic_saturation_rules.py tests/test_dynamic_saturation.py tests/test_dynamic.py" ;;
     dyn_gain) files=$D/workspace.py
@@ -136,25 +136,24 @@ survivors)
     have
     m="${2:?module}"
     spec "$m"
-    # `mutmut show` re-reads the source into the cache: on a file holding a mutant it would
-    # record the mutant's lines and break the run in progress
-    for f in ${files//,/ }; do
-        if [ -f "$f.bak" ]; then
-            echo "mutmut.sh survivors: $f is being mutated (a run is in progress); wait for it" >&2
-            exit 75
-        fi
-    done
-    dir="$ROOT/target/mutmut/$m"
-    ids=$(python3 - "$dir/.mutmut-cache" <<'PY'
-import sqlite3, sys
-for (i,) in sqlite3.connect(sys.argv[1]).execute("select id from Mutant where status = 'bad_survived' order by id"):
-    print(i)
+    # read-only (`mutmut show` would re-read a file that may hold a mutant into the cache): each
+    # survivor is regenerated from the original source (FILE.bak while a run is in progress)
+    python3 - "$ROOT/target/mutmut/$m/.mutmut-cache" <<'PY'
+import difflib, os, sqlite3, sys
+from mutmut import Context, RelativeMutationID, mutate
+db = sqlite3.connect(sys.argv[1])
+rows = db.execute("select m.id, s.filename, l.line, l.line_number, m.\"index\" from Mutant m join Line l on m.line = l.id "
+                  "join SourceFile s on l.sourcefile = s.id where m.status = 'bad_survived' order by m.id").fetchall()
+for mid, filename, line, number, index in rows:
+    path = filename + ".bak" if os.path.exists(filename + ".bak") else filename
+    with open(path, encoding="utf-8") as f:
+        source = f.read()
+    ctx = Context(source=source, mutation_id=RelativeMutationID(line, index, number), filename=filename, dict_synonyms=[])
+    mutated, _ = mutate(ctx)
+    print(f"--- mutant {mid}: {os.path.relpath(filename)}:{number + 1}")
+    diff = difflib.unified_diff(source.splitlines(), mutated.splitlines(), lineterm="", n=0)
+    print("\n".join(d for d in diff if d[:1] in "+-" and d[:3] not in ("---", "+++")))
 PY
-)
-    for i in $ids; do
-        echo "--- mutant $i"
-        (cd "$dir" && python3 -m mutmut show "$i")
-    done
     ;;
 *)
     sed -n '2,20p' "$0"
