@@ -14,7 +14,7 @@ import os
 from typing import Any
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _spans(filename: str, mtime_ns: int) -> tuple[tuple[str, int, int], ...]:
     """(qualified name, first line, last line) of every function of ``filename`` (1-based)."""
     with open(filename, encoding="utf-8") as f:

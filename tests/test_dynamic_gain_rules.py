@@ -8,7 +8,6 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
-
 from ilcrot.dynamic.config import DynamicILCConfig
 from ilcrot.dynamic.problem import ActuatorLimits
 from ilcrot.dynamic.workspace import DynamicWorkspace

@@ -8,9 +8,14 @@ import dataclasses
 
 import numpy as np
 import pytest
-
 from ilcrot.dynamic.config import DynamicILCConfig
-from ilcrot.dynamic.learning import feasible_reference, output_saturated, project, reference_infeasible, update
+from ilcrot.dynamic.learning import (
+    feasible_reference,
+    output_saturated,
+    project,
+    reference_infeasible,
+    update,
+)
 from ilcrot.dynamic.problem import ActuatorLimits, DynamicProblem
 from ilcrot.dynamic.saturation import InfeasibleSegment, dilate, dilate_rows, runs
 

@@ -10,7 +10,6 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
-
 from ilcrot.kinematic.checkpoints import RunHistory
 from ilcrot.kinematic.envelope import ConvergenceError, EnvelopeSteps, SafetyWarning
 from ilcrot.kinematic.safety import SafetyEnvelope
@@ -81,10 +80,10 @@ def test_the_divergence_check_compares_only_points_measured_in_both_rounds() -> 
 def test_an_error_growing_at_more_than_a_fifth_of_the_points_above_the_noise_is_a_violation() -> None:
     s, h = _Steps(), _history(10)
     before = [0.2] * 10  # 20 sigma
-    with pytest.warns(UserWarning) as caught:
+    with pytest.warns(UserWarning):
         v = _diverge(s, h, [0.22] * 3 + [0.2] * 7, before)  # 3 of 10 grew by 10 %
-    assert v == ["iteration 3: the error grew at 3 of 10 grid points with errors above the noise; "
-                 "learning_gain=1 is too large for this plant"]
+    assert v == [("iteration 3: the error grew at 3 of 10 grid points with errors above the noise; "
+                  "learning_gain=1 is too large for this plant")]
     assert h.halvings == 1
     h2 = _history(10)
     assert _diverge(s, h2, [0.22] * 2 + [0.2] * 8, before) == []  # 2 of 10: not more than a fifth
@@ -323,3 +322,15 @@ def test_a_point_found_unresponsive_goes_back_to_its_joints_before_its_last_step
                              np.zeros((2, 3)), np.full((2, 3), math.nan), NOISE_MM, 1.0)
     np.testing.assert_allclose(safe1[1], [0.08, 0.08, 0.08, 0.03])
     assert not h1.retract.any()
+
+
+def test_a_summed_motion_of_exactly_six_sigma_is_not_judged() -> None:
+    s, h = _Steps(nd=1, nr=2), _history(1)
+    sigma = 2.0**-7  # dyadic, so that 13 sigma - 7 sigma is exactly 6 sigma
+    for step in (13.0, -7.0):
+        motion = np.array([[step * sigma, 0.0, 0.0]])
+        h.pred_motion.append(motion)
+        h.pred.append(motion.copy())
+        s._check_responsive(h, 1, np.zeros((1, 3)), sigma)  # it did not move at all
+    assert h.cum_pred[0, 0] == 6.0 * sigma
+    assert h.unresponsive[0] == 1 and not h.frozen[0]  # judged after the first step only

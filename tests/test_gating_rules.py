@@ -9,7 +9,6 @@ from collections.abc import Iterable
 
 import numpy as np
 import pytest
-
 from ilcrot.hardware import ScanRejected
 from ilcrot.kinematic.gating import GatedSensor
 from ilcrot.kinematic.safety import SafetyEnvelope
@@ -204,7 +203,7 @@ def test_the_row_gate_flags_a_tip_off_the_smooth_fit_beyond_gate_sigma() -> None
     tips[5, 2] += 0.5
     g = _gated([])
     flags = g._row_flags(tips[None], roll, NOISE_MM, np.zeros((1, 12), dtype=bool))
-    values, sigma, off, bad = flags[0]
+    values, _, off, bad = flags[0]
     assert np.flatnonzero(bad).tolist() == [5]
     assert off[5] == pytest.approx(0.5, rel=0.05)
     np.testing.assert_allclose(np.delete(values, 5, axis=0), np.delete(tips, 5, axis=0), atol=1e-6)

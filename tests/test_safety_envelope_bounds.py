@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import math
 
+import ilcrot
 import numpy as np
 import pytest
-
-import ilcrot
 from ilcrot.kinematic.safety import EnvelopeError, SafetyEnvelope, limit_step, row_fit
 from ilcrot.robot import IRISS_JOINT_MAX, IRISS_JOINT_MIN
 

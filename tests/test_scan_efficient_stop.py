@@ -7,7 +7,6 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
-
 from ilcrot.kinematic.scan_efficient import ScanEfficientConfig
 from ilcrot.kinematic.scan_rounds import REPEAT_DOF, Rounds
 

@@ -8,7 +8,6 @@ import math
 from types import SimpleNamespace
 
 import pytest
-
 from ilcrot.kinematic.algorithm import KinematicAlgorithm
 from ilcrot.kinematic.workspace import KinematicWorkspace
 
