@@ -192,7 +192,8 @@ def test_a_point_that_moves_less_than_half_as_predicted_twice_running_is_frozen(
     np.testing.assert_array_equal(h.retract, h.frozen)
     assert [(d.iteration, d.action, d.depth_index, d.roll_index) for d in h.decisions] == [
         (2, "unresponsive", 0, 1), (2, "unresponsive", 0, 3)]
-    assert h.decisions[0].detail.startswith("the tip moved 0.30 of the predicted 200.0 um twice running")
+    assert h.decisions[0].detail == ("the tip moved 0.30 of the predicted 200.0 um twice running (a saturated joint or a "
+                                     "slipped tool?): frozen, its last step undone (no wind-up); not recovered")
     # a frozen point is not judged again
     _responsive(s, h, motion, moved, k=3)
     assert len(h.decisions) == 2 and h.unresponsive[0] == 2
@@ -241,6 +242,14 @@ def test_points_beyond_the_gate_of_a_converged_point_are_named_at_the_end() -> N
     got = s._unconverged(7, err, NOISE_MM)
     assert [(d.iteration, d.action, d.depth_index, d.roll_index) for d in got] == [(7, "unconverged", 0, 2), (7, "unconverged", 1, 3)]
     assert got[0].detail == "ends 57.1 um off (a converged point is within 56.6 um)"
+    # a point exactly on the gate is converged
+    on = np.zeros((1, 2, 3))
+    on[0, 1, 0] = limit
+    assert s._unconverged(1, on, NOISE_MM) == []
+    # the figures in um, to a tenth (a 0.1 mm noise puts the gate at 565.7 um)
+    far = np.zeros((1, 2, 3))
+    far[0, 1, 2] = 1.0
+    assert s._unconverged(1, far, 0.1)[0].detail == "ends 1000.0 um off (a converged point is within 565.7 um)"
 
 
 ENV = SafetyEnvelope(joint_min=(-1.0,) * 4, joint_max=(1.0,) * 4, max_step=(0.1, 0.1, 0.1), max_tip_step_mm=1.0,
@@ -334,3 +343,16 @@ def test_a_summed_motion_of_exactly_six_sigma_is_not_judged() -> None:
         s._check_responsive(h, 1, np.zeros((1, 3)), sigma)  # it did not move at all
     assert h.cum_pred[0, 0] == 6.0 * sigma
     assert h.unresponsive[0] == 1 and not h.frozen[0]  # judged after the first step only
+
+
+def test_a_step_scaled_by_no_more_than_the_rounding_tolerance_is_not_reported() -> None:
+    s = _Steps(nd=1, nr=3, safety=ENV)
+    h = _history(2)
+    q = np.zeros((2, 4))
+    q_new = q.copy()
+    # the trust region scales these by exactly 1 - 1e-12 and by 1 - 2e-12
+    q_new[0, 0] = 0.1 / (1.0 - 1e-12)
+    q_new[1, 0] = 0.1 / (1.0 - 2e-12)
+    s._envelope_step(h, 1, q, q_new, np.tile(np.eye(3), (2, 1, 1)), np.ones(2, dtype=bool), np.zeros((2, 3)),
+                     np.full((2, 3), math.nan), NOISE_MM, 1.0)
+    assert [(d.action, d.roll_index) for d in h.decisions] == [("trust_region", 2)]
