@@ -56,6 +56,7 @@ def _workspace(rounds: int, floor_streak: int, stop_reason: str | None, algorith
         (3, 0, None, False),  # 2 updates done of max_updates=3
         (4, 0, None, True),  # 3 updates done
         (2, 2, None, True),  # floor_rounds=2 rounds at the floor
+        (1, 2, None, True),  # already after the first round (no update yet)
         (2, 1, None, False),
         (1, 0, "stopped", True),  # the envelope stopped the run
         (0, 0, "stopped", True),
