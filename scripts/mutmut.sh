@@ -57,12 +57,14 @@ have() {
 
 # A run stopped hard leaves the mutant in the file and the original beside it as FILE.bak.
 restore() {
-    local f
+    local f g
     for f in ${files//,/ }; do
-        if [ -f "$f.bak" ]; then
-            mv "$f.bak" "$f"
-            echo "mutmut.sh: restored $f from $f.bak" >&2
-        fi
+        for g in "$ROOT/$f" "${src:-$ROOT}/$f"; do
+            if [ -f "$g.bak" ]; then
+                mv "$g.bak" "$g"
+                echo "mutmut.sh: restored $g from $g.bak" >&2
+            fi
+        done
     done
 }
 
@@ -84,15 +86,28 @@ run)
         dir="$ROOT/target/mutmut/$m"
         mkdir -p "$dir"
         cp scripts/mutmut_config.py "$dir/mutmut_config.py"
+        # MUTMUT_COPY=1: mutate a copy of the package (HEAD's python/ and the built core) in
+        # target/mutmut/MODULE/tree, imported first, so that two modules can run side by side
+        # without one's mutants reaching the other's tests
+        src="$ROOT" path=""
+        if [ "${MUTMUT_COPY:-0}" = 1 ]; then
+            src="$dir/tree"
+            if [ ! -d "$src/python" ]; then
+                mkdir -p "$src"
+                git archive HEAD python | tar -x -C "$src"
+                cp python/ilcrot/_core*.so "$src/python/ilcrot/"
+            fi
+            path="$src/python"
+        fi
         abs=""
-        for f in ${files//,/ }; do abs="${abs:+$abs,}$ROOT/$f"; done
+        for f in ${files//,/ }; do abs="${abs:+$abs,}$src/$f"; done
         # no bytecode: a mutant of the same size written within the same second as another
         # would otherwise be run from the other's cached .pyc
         # (mutmut splits the runner into argv and runs it without a shell: a script it is)
         cat >"$dir/runner.sh" <<RUNNER
 cd '$ROOT'
 rm -rf '$dir/hypothesis'
-export PYTHONDONTWRITEBYTECODE=1 HYPOTHESIS_STORAGE_DIRECTORY='$dir/hypothesis'
+export PYTHONDONTWRITEBYTECODE=1 HYPOTHESIS_STORAGE_DIRECTORY='$dir/hypothesis' PYTHONPATH='$path'
 exec python3 -m pytest -x -q -p no:cacheprovider --hypothesis-seed=0 $tests
 RUNNER
         runner="bash $dir/runner.sh"
