@@ -15,8 +15,9 @@
 # the module while a run is in progress. Each module's cache (its results) is
 # target/mutmut/MODULE/.mutmut-cache. A mutant runs `pytest -x -q -p no:cacheprovider` on the
 # module's tests with hypothesis' seed pinned and a fresh hypothesis database; it times out at
-# 10x the clean run (mutmut's rule) and a timeout counts as killed, listed apart. f-string
-# mutants (text of messages and decision details) are not generated.
+# 10x the clean run (mutmut's rule) and a timeout counts as killed, listed apart; any failing
+# exit of pytest is a kill. f-string mutants (text of messages and decision details) are not
+# generated. MUTMUT_AGAIN=1 tests a module's survivors again.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT="$PWD"
@@ -108,8 +109,15 @@ run)
 cd '$ROOT'
 rm -rf '$dir/hypothesis'
 export PYTHONDONTWRITEBYTECODE=1 HYPOTHESIS_STORAGE_DIRECTORY='$dir/hypothesis' PYTHONPATH='$path'
-exec python3 -m pytest -x -q -p no:cacheprovider --hypothesis-seed=0 $tests
+python3 -m pytest -x -q -p no:cacheprovider --hypothesis-seed=0 $tests
+# mutmut 2 counts only exit status 1 as a kill; a mutant that breaks the tests' collection
+# (status 2: e.g. a default built at import now raising) or pytest itself is caught too
+[ \$? -eq 0 ] || exit 1
 RUNNER
+        if [ "${MUTMUT_AGAIN:-0}" = 1 ] && [ -f "$dir/.mutmut-cache" ]; then
+            # test the survivors again (after a change the tests' hash does not see: the runner)
+            python3 -c 'import sqlite3, sys; db = sqlite3.connect(sys.argv[1]); db.execute("update Mutant set status = '"'untested'"' where status = '"'bad_survived'"'"); db.commit()' "$dir/.mutmut-cache"
+        fi
         runner="bash $dir/runner.sh"
         echo "== mutmut $m: $files (${funcs:-every function}); tests: $tests" >&2
         status=0
