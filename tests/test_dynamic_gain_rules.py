@@ -105,3 +105,25 @@ def test_no_output_segments_without_limits_or_saturation_awareness() -> None:
     ws.aware = True
     ws.problem = SimpleNamespace(limits=None, names=("q4",), units=("rad",), fs_hz=100.0)
     assert ws._output_segments(errors, outputs) == []
+
+
+def test_each_update_starts_at_the_reference_and_the_frozen_samples_accumulate_over_trials() -> None:
+    import dataclasses
+
+    from ilcrot.dynamic import DynamicILC, DynamicProblem
+    from ilcrot.dynamic.learning import output_saturated
+    from ilcrot.dynamic.trajectories import paper_trajectory
+    from ilcrot.sim.servo import SimulatedServo, iriss_servos
+
+    ps = list(iriss_servos())  # a roll range of +/-95 deg under the trajectory's +/-100 deg
+    ps[3] = dataclasses.replace(ps[3], position_min=math.radians(-95.0), position_max=math.radians(95.0))
+    r = paper_trajectory()
+    ilc = DynamicILC(DynamicProblem(r, SimulatedServo(tuple(ps), seed=1)), DynamicILCConfig(method="phase_only"))
+    ws = ilc.start()
+    seen = np.zeros(r.shape, dtype=bool)
+    for _ in range(3):
+        step = ws.step()
+        np.testing.assert_array_equal(ws.u[:, 0], r[:, 0])  # the trial starts at rest at the reference
+        seen |= output_saturated(ws.problem, ws.config, step.output)
+        np.testing.assert_array_equal(ws.out_frozen, seen)
+    assert seen.any()
