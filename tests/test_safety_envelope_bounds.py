@@ -17,6 +17,9 @@ from ilcrot.robot import IRISS_JOINT_MAX, IRISS_JOINT_MIN
     [
         ({"joint_min": (0.0, 0.0, 0.0, 1.0), "joint_max": (1.0, 1.0, 1.0, 1.0)}, "joint_max"),  # equal: no room
         ({"max_step": (0.1, 0.0, 0.1)}, "max_step"),
+        ({"max_step": (0.1, 0.1)}, "max_step"),  # three steps: q1, q2, q3
+        ({"joint_min": (0.0, 0.0, 0.0)}, "joint_min"),
+        ({"joint_max": (1.0, 1.0, 1.0, 1.0, 1.0)}, "joint_max"),
         ({"max_tip_step_mm": 0.0}, "max_tip_step_mm"),
         ({"gate_sigma": 0.0}, "gate_sigma"),
         ({"model_uncertainty": -1e-9}, "model_uncertainty"),
