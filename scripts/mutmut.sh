@@ -17,7 +17,8 @@
 # module's tests with hypothesis' seed pinned and a fresh hypothesis database; it times out at
 # 10x the clean run (mutmut's rule) and a timeout counts as killed, listed apart; any failing
 # exit of pytest is a kill. f-string mutants (text of messages and decision details) are not
-# generated. MUTMUT_AGAIN=1 tests a module's survivors again.
+# generated. MUTMUT_AGAIN=1 tests a module's survivors again; MUTMUT_COPY=1 mutates a copy of
+# the package (target/mutmut/MODULE/tree) so that two modules can run side by side.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT="$PWD"
@@ -179,7 +180,7 @@ for mid, filename, line, number, index in rows:
 PY
     ;;
 *)
-    sed -n '2,20p' "$0"
+    sed -n '2,22p' "$0"
     exit 64
     ;;
 esac
