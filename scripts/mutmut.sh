@@ -180,7 +180,7 @@ for mid, filename, line, number, index in rows:
 PY
     ;;
 *)
-    sed -n '2,22p' "$0"
+    sed -n '2,21p' "$0"
     exit 64
     ;;
 esac
