@@ -95,6 +95,19 @@ def test_an_output_at_a_limit_away_from_an_infeasible_reference_is_a_segment() -
     assert (second.demand, second.limit, second.excess, second.max_error) == (2.5, 2.0, 0.0, 0.0)
 
 
+def test_the_reference_explains_the_output_for_200_samples_either_side_of_its_stretch() -> None:
+    n = 800
+    ref = np.zeros((1, n), dtype=bool)
+    ref[0, 400:410] = True
+    frozen = np.zeros((1, n), dtype=bool)
+    frozen[0, 197:200] = True  # the three samples just before 400 - 200
+    frozen[0, 610:613] = True  # from 410 + 200 on
+    frozen[0, 300:500] = True  # inside: explained
+    ones = np.ones((1, 1, n))
+    segs = _segments_workspace(ref, frozen)._output_segments(ones, ones)
+    assert [(s.start_s, s.end_s) for s in segs] == [(1.97, 2.0), (6.1, 6.13)]
+
+
 def test_no_output_segments_without_limits_or_saturation_awareness() -> None:
     frozen = np.ones((1, 50), dtype=bool)
     ws = _segments_workspace(np.zeros((1, 50), dtype=bool), frozen)
@@ -118,6 +131,7 @@ def test_each_update_starts_at_the_reference_and_the_frozen_samples_accumulate_o
     ps = list(iriss_servos())  # a roll range of +/-95 deg under the trajectory's +/-100 deg
     ps[3] = dataclasses.replace(ps[3], position_min=math.radians(-95.0), position_max=math.radians(95.0))
     r = paper_trajectory()
+    r[:, 0] -= 1e-4  # a first sample unlike the second, so that the hold is seen
     ilc = DynamicILC(DynamicProblem(r, SimulatedServo(tuple(ps), seed=1)), DynamicILCConfig(method="phase_only"))
     ws = ilc.start()
     seen = np.zeros(r.shape, dtype=bool)

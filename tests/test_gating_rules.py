@@ -85,9 +85,9 @@ def test_rejected_scans_that_agree_with_each_other_are_held_for_the_next_round()
 
 def test_lost_scans_are_retried_and_counted_as_tries() -> None:
     g = _gated([None, None, P], max_attempts=3)
-    tip, _ = g.point(np.zeros(4), 1, (0, 1, 1), P, NOISE_MM)
+    tip, _ = g.point(np.zeros(4), 1, (4, 2, 1), P, NOISE_MM)
     np.testing.assert_allclose(tip, P)
-    assert _actions(g) == [(0, "lost_scan", 1, 1)] * 2
+    assert _actions(g) == [(4, "lost_scan", 2, 1)] * 2
     assert g.decisions[0].detail == "scanned again: no tool in the volume"
     g2 = _gated([None, None], max_attempts=2)
     assert g2.point(np.zeros(4), 1, (0, 1, 1), P, NOISE_MM) == (None, None)
