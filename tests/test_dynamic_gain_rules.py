@@ -8,6 +8,7 @@ import math
 from types import SimpleNamespace
 
 import numpy as np
+import pytest
 from ilcrot.dynamic.config import DynamicILCConfig
 from ilcrot.dynamic.problem import ActuatorLimits
 from ilcrot.dynamic.workspace import DynamicWorkspace
@@ -141,3 +142,19 @@ def test_each_update_starts_at_the_reference_and_the_frozen_samples_accumulate_o
         seen |= output_saturated(ws.problem, ws.config, step.output)
         np.testing.assert_array_equal(ws.out_frozen, seen)
     assert seen.any()
+
+
+def test_a_servo_answer_that_is_not_a_position_is_named_by_its_joint() -> None:
+    from ilcrot.dynamic import DynamicProblem
+
+    class _Nan:
+        def run(self, u: np.ndarray) -> np.ndarray:
+            y = u.copy()
+            y[1, 3] = np.nan
+            return y
+
+    ws = _workspace(DynamicILCConfig(), nj=2)
+    ws.problem = DynamicProblem(np.zeros((2, 8)), _Nan(), names=("yaw", "roll"), units=("rad", "rad"))
+    ws.u = np.zeros((2, 8))
+    with pytest.raises(ValueError, match=r"returned nan for roll at sample 3"):
+        ws.step()
