@@ -55,6 +55,12 @@ def test_a_point_averages_the_scans_within_the_gate_of_its_prediction() -> None:
     assert g.decisions[0].detail == "scan 40.0 um from the prediction (gate 4 sigma = 40.0 um): scanned again"
 
 
+def test_a_gated_scan_is_reported_with_its_distance_and_the_gate_in_um() -> None:
+    g = _gated([np.array([0.0, 0.0, 1.0]), np.zeros(3)])
+    g.point(np.zeros(4), 1, (1, 0, 1), np.zeros(3), 0.2)
+    assert g.decisions[0].detail == "scan 1000.0 um from the prediction (gate 4 sigma = 800.0 um): scanned again"
+
+
 def test_without_a_prediction_every_scan_is_taken() -> None:
     g = _gated([P, P + 1.0])
     tip, held = g.point(np.zeros(4), 2, (0, 0, 1))
@@ -102,10 +108,13 @@ def test_a_scan_is_taken_at_a_copy_of_the_joints_after_the_approach() -> None:
     g.point(q, 3, (0, 0, 1))
     assert len(moves) == 3 and g.sensor.asked[0] is not q
     np.testing.assert_array_equal(g.sensor.asked[0], q)
+    events: list[str] = []
     g2 = _gated([P, P, P])
-    g2.approach, g2.reapproach = moves.append, False
+    g2.approach, g2.reapproach = (lambda _q: events.append("move")), False
+    scan = g2.sensor.measure
+    g2.sensor.measure = lambda q_: (events.append("scan"), scan(q_))[1]  # type: ignore[method-assign]
     g2.point(q, 3, (0, 0, 1))
-    assert len(moves) == 4  # only before the first scan of the point
+    assert events == ["move", "scan", "scan", "scan"]  # only before the first scan of the point
 
 
 def test_held_needs_at_least_two_agreeing_scans_and_a_majority() -> None:
