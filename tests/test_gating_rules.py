@@ -81,10 +81,10 @@ def test_rejected_scans_that_agree_with_each_other_are_held_for_the_next_round()
     there = P + [0.3, 0.0, 0.0]
     scans = [there, there + [0.005, 0.0, 0.0], there - [0.005, 0.0, 0.0], P + [0.9, 0.0, 0.0]]
     g = _gated(scans, max_attempts=4)
-    tip, held = g.point(np.zeros(4), 1, (1, 1, 1), P, NOISE_MM)
+    tip, held = g.point(np.zeros(4), 1, (3, 1, 2), P, NOISE_MM)
     assert tip is None
     np.testing.assert_allclose(held, there, rtol=0, atol=1e-15)  # the three that agree, not the fourth
-    assert _actions(g)[-1] == (1, "held", 1, 1)
+    assert _actions(g)[-1] == (3, "held", 1, 2)
     assert g.decisions[-1].detail == ("4 scans agree with each other but lie 300.0 um from the prediction: "
                                       "not applied; held as next round's prediction")
 
