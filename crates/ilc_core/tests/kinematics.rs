@@ -343,3 +343,130 @@ fn central_steps_lost_in_rounding_are_refused() {
     );
     assert!(ok.unwrap().iter().all(|v| v.is_finite()));
 }
+
+/// Batches of at least `PARALLEL_MIN_POSES` are split over threads in chunks: every pose of a
+/// batch that ends mid-chunk gets the single-pose tip and Jacobian, bit for bit, with and
+/// without the tips requested.
+#[test]
+fn large_batches_split_over_threads_equal_single_pose_results() {
+    let chain = Chain::iriss(ilc_core::IRISS_TIP_DISTANCE_MM).unwrap();
+    let n = chain.n_joints();
+    let m = ilc_core::batch::PARALLEL_MIN_POSES + 37;
+    let batch: Vec<f64> = (0..m)
+        .flat_map(|k| {
+            let t = k as f64 / m as f64;
+            [0.1 * t, 0.5 + 0.2 * t, 3.0 * t, 6.0 * t]
+        })
+        .collect();
+    let (mut tips, mut jac, mut jac_only) =
+        (vec![0.0; 3 * m], vec![0.0; 3 * n * m], vec![0.0; 3 * n * m]);
+    chain
+        .tips_jacobians_into(&batch, &JacobianMethod::Analytic, Some(&mut tips), &mut jac)
+        .unwrap();
+    chain
+        .tips_jacobians_into(&batch, &JacobianMethod::Analytic, None, &mut jac_only)
+        .unwrap();
+    let mut tips_only = vec![0.0; 3 * m];
+    chain.tips_into(&batch, &mut tips_only).unwrap();
+    for k in (0..m).step_by(97).chain([m - 1]) {
+        let (tip, j) = chain
+            .tip_jacobian(&batch[k * n..(k + 1) * n], &JacobianMethod::Analytic)
+            .unwrap();
+        for r in 0..3 {
+            assert_eq!(tips[3 * k + r], tip[r], "pose {k}");
+            assert_eq!(tips_only[3 * k + r], tip[r], "pose {k}");
+            for c in 0..n {
+                assert_eq!(jac[3 * n * k + n * r + c], j[(r, c)], "pose {k}");
+                assert_eq!(jac_only[3 * n * k + n * r + c], j[(r, c)], "pose {k}");
+            }
+        }
+    }
+}
+
+/// `Step::Auto` scales the central step with the joint value (`cbrt(eps)·max(|q|, 1)`): at a
+/// prismatic value of 1e6 mm an unscaled step (6e-6 mm, below the value's ulp of 1.2e-10 mm)
+/// would vanish in rounding; the scaled one gives the analytic Jacobian of the linear joint
+/// (achieved: equal to 1e-9 relative of the reach).
+#[test]
+fn auto_central_step_scales_with_the_joint_value() {
+    let chain = Chain::iriss(ilc_core::IRISS_TIP_DISTANCE_MM).unwrap();
+    let q = [0.1, 0.4, 1e6, 0.3];
+    let analytic = chain.jacobian(&q, &JacobianMethod::Analytic).unwrap();
+    let auto = chain
+        .jacobian(&q, &JacobianMethod::Central(Step::Auto))
+        .unwrap();
+    // Column 3 (the prismatic joint) is exact up to the tip's rounding at 1e6 mm; the revolute
+    // columns at |q| < 1 see the cbrt(eps) step's truncation error (achieved ~1e-4 of 1e6 mm).
+    for r in 0..3 {
+        assert!(
+            (auto[(r, 2)] - analytic[(r, 2)]).abs() < 1e-9,
+            "{auto} vs {analytic}"
+        );
+    }
+    assert!(
+        (&auto - &analytic).amax() < 3e-3 * 1e6,
+        "{auto} vs {analytic}"
+    );
+}
+
+/// The tolerance on a rigid transform's rotation is inclusive: `|RᵀR − I|max` exactly 1e-6
+/// passes, twice that is refused by the argument's name.
+#[test]
+fn rigid_transforms_are_checked_to_1e_6_inclusive() {
+    let skewed = |a: f64| {
+        let m = nalgebra::Matrix3::new(1.0, a, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0);
+        IsometryMatrix3::from_parts(
+            Translation3::identity(),
+            Rotation3::from_matrix_unchecked(m),
+        )
+    };
+    let links = || {
+        vec![Link::new(
+            JointKind::Revolute,
+            IsometryMatrix3::identity(),
+            IsometryMatrix3::identity(),
+        )]
+    };
+    // RᵀR − I has 1e-6 off the diagonal and 1e-12 on it: exactly the tolerance.
+    assert!(Chain::new(links(), skewed(1e-6), IsometryMatrix3::identity()).is_ok());
+    let err = Chain::new(links(), IsometryMatrix3::identity(), skewed(2e-6)).unwrap_err();
+    assert!(
+        matches!(err, IlcError::Value { name: "tool", .. }),
+        "{err:?}"
+    );
+    let err = Chain::new(links(), skewed(2e-6), IsometryMatrix3::identity()).unwrap_err();
+    assert!(
+        matches!(err, IlcError::Value { name: "base", .. }),
+        "{err:?}"
+    );
+}
+
+/// The joint codes the Python side reads.
+#[test]
+fn joint_kinds_have_their_one_letter_codes() {
+    assert_eq!(JointKind::Revolute.code(), "R");
+    assert_eq!(JointKind::Prismatic.code(), "P");
+}
+
+/// The IRISS needs a positive finite tip distance, refused by name otherwise.
+#[test]
+fn iriss_refuses_a_tip_distance_that_is_not_positive_and_finite() {
+    for d in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        for err in [
+            Chain::iriss(d).unwrap_err(),
+            Chain::iriss_true(d, &ilc_core::IrissErrors::ZERO).unwrap_err(),
+        ] {
+            assert!(
+                matches!(
+                    err,
+                    IlcError::Value {
+                        name: "tip_distance_mm",
+                        ..
+                    }
+                ),
+                "{d}: {err:?}"
+            );
+        }
+    }
+    assert!(Chain::iriss(1e-3).is_ok());
+}
