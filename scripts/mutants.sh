@@ -13,7 +13,10 @@
 #                                                 cargo-mutants if it is missing; stops after
 #                                                 MUTANTS_DIFF_BUDGET_S (300) s; survivors fail
 #                                                 only with MUTANTS_STRICT=1
-#   scripts/mutants.sh score  [CRATE...]          caught / viable per crate over the shards run
+#   scripts/mutants.sh score  [CRATE...]          caught / viable per crate over the shards run,
+#                                                 with its 95 % interval (Wilson)
+# MUTANTS_AGAIN=1 scripts/mutants.sh run CRATE K/N  retests the shard's missed mutants only
+#                                                 (cargo mutants --iterate) after new tests
 #
 # Mutants build in the `mutants` profile (.cargo/mutants.toml; opt-level 1, debug assertions
 # on): ~4 s a mutant on a quiet 2-core machine.
@@ -54,12 +57,17 @@ run)
     shard="${3:-1/1}"
     file="${4:-}"
     out="target/mutation/$crate/${shard/\//-of-}${file:+-$(basename "$file" .rs)}"
+    args=("${common[@]}" -p "$crate" --shard "$shard" --output "$out")
     if [ -f "$out/mutants.out/outcomes.json" ] && grep -q '"end_time"' "$out/mutants.out/outcomes.json"; then
-        echo "mutants.sh: $out already done" >&2
-        exit 0
+        if [ "${MUTANTS_AGAIN:-0}" != 1 ]; then
+            echo "mutants.sh: $out already done (MUTANTS_AGAIN=1 retests its missed mutants)" >&2
+            exit 0
+        fi
+        # the same sample after new tests: only the mutants not caught before are built again,
+        # the caught ones carried over (previously_caught.txt)
+        args+=(--iterate)
     fi
     mkdir -p "$out"
-    args=("${common[@]}" -p "$crate" --shard "$shard" --output "$out")
     [ -n "$file" ] && args+=(--file "$file")
     # MUTANTS_IN_PLACE=1: mutate the worktree itself and reuse its built target (much faster on
     # a loaded machine than a copy, whose dependencies rebuild; do not edit or commit the cores
@@ -131,22 +139,40 @@ diff)
 score)
     shift
     python3 - "${@:-${CORES[@]}}" <<'EOF'
-import json, pathlib, sys
+import math, pathlib, sys
+
+def lines(d, name):
+    f = d / name
+    return [l for l in f.read_text().splitlines() if l.strip()] if f.exists() else []
+
+def wilson(k, n, z=1.96):
+    # Wilson's 95 % interval for a share k/n, the sample being a round-robin draw of the crate
+    p = k / n
+    mid = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return 100 * (mid - half), 100 * (mid + half)
+
 for crate in sys.argv[1:]:
-    counts = {}
-    for f in sorted(pathlib.Path("target/mutation", crate).glob("*/mutants.out/outcomes.json")):
-        run = {}
-        for o in json.loads(f.read_text())["outcomes"]:
-            if o["scenario"] == "Baseline":
-                continue
-            counts[o["summary"]] = counts.get(o["summary"], 0) + 1
-            run[o["summary"]] = run.get(o["summary"], 0) + 1
-        c = run.get("CaughtMutant", 0) + run.get("Timeout", 0)
-        print(f"  {f.parent.parent.name}: {c}/{c + run.get('MissedMutant', 0)} viable caught; {run}")
-    caught = counts.get("CaughtMutant", 0) + counts.get("Timeout", 0)
-    viable = caught + counts.get("MissedMutant", 0)
-    pct = f"{100 * caught / viable:.1f} %" if viable else "-"
-    print(f"{crate}: {caught}/{viable} viable caught ({pct}); unviable {counts.get('Unviable', 0)}; {counts}")
+    total = {"caught": 0, "timeout": 0, "missed": 0, "unviable": 0}
+    for d in sorted(pathlib.Path("target/mutation", crate).glob("*/mutants.out")):
+        run = {
+            "caught": len(lines(d, "caught.txt")) + len(lines(d, "previously_caught.txt")),
+            "timeout": len(lines(d, "timeout.txt")),
+            "missed": len(lines(d, "missed.txt")),
+            "unviable": len(lines(d, "unviable.txt")),
+        }
+        for k, v in run.items():
+            total[k] += v
+        c = run["caught"] + run["timeout"]
+        print(f"  {d.parent.name}: {c}/{c + run['missed']} viable caught; {run}")
+    caught = total["caught"] + total["timeout"]
+    viable = caught + total["missed"]
+    if viable:
+        lo, hi = wilson(caught, viable)
+        print(f"{crate}: {caught}/{viable} viable caught ({100 * caught / viable:.1f} %, "
+              f"95 % interval {lo:.1f}-{hi:.1f} %); {total}")
+    else:
+        print(f"{crate}: no mutant run")
 EOF
     ;;
 *)
