@@ -207,3 +207,121 @@ fn rolling_lowers_the_puncture_force_by_the_slice_push_balance() {
         assert!(rolled.indentation_at_puncture_um < straight.indentation_at_puncture_um);
     }
 }
+
+mod one_step {
+    //! `step::advance` on hand-built contacts, against the balance worked out by hand: the
+    //! wall's push `K (z − ζ)` shared between the tip and the shaft's friction.
+
+    use super::eye;
+    use insertion::friction::sliced;
+    use insertion::step::{advance, Contact, Geometry, Motion, Rules, LAYERS};
+
+    const K: f64 = 0.01; // wall stiffness, mN/µm
+
+    fn rules(share: f64) -> Rules {
+        Rules {
+            wall_mn_per_um: K,
+            slicing_share: share,
+            band_um_s: 5.0,
+        }
+    }
+
+    fn still(z_um: f64) -> Motion {
+        Motion {
+            z_um,
+            slide_um_s: 0.0,
+            dt_s: 0.01,
+        }
+    }
+
+    /// The retina (0-250 µm, friction 2 mN/mm) cut through and the tip withdrawn behind the
+    /// front: the shaft carries 2 mN/mm × 100 µm = 0.2 mN of friction at ζ = 100 µm.
+    fn in_channel() -> (Geometry, Contact) {
+        let g = Geometry::of(&eye(50.0, 0.0, 1.0, 2.0));
+        let mut c = Contact::new(100.0);
+        c.front_um = 200.0;
+        c.intact[0] = false;
+        (g, c)
+    }
+
+    #[test]
+    fn a_still_needle_in_its_channel_sticks_while_friction_carries_the_push() {
+        let (g, mut c) = in_channel();
+        // push K (110 − 100) = 0.1 mN < 0.2 mN of friction: the tissue holds, all on the shaft
+        advance(&mut c, &g, &still(110.0), &rules(0.0), &mut Vec::new());
+        assert_eq!(c.zeta_um, 100.0);
+        assert_eq!(c.tip_mn, 0.0);
+        assert!((c.friction_mn - 0.1).abs() < 1e-12, "{c:?}");
+        // push 0.3 mN > 0.2 mN: the tissue slides until the push equals the full friction,
+        // ζ = z − F_f / K = 130 − 20 = 110 µm (the root finder's tolerance: achieved 1e-9 µm)
+        let (g, mut c) = in_channel();
+        advance(&mut c, &g, &still(130.0), &rules(0.0), &mut Vec::new());
+        assert!((c.zeta_um - 110.0).abs() < 1e-6, "{c:?}");
+        assert_eq!(c.tip_mn, 0.0);
+        assert!((c.friction_mn - 0.2).abs() < 1e-9, "{c:?}");
+    }
+
+    /// The retina cut, the tip indenting the RPE's membrane (100 mN/mm) by 2 µm: the
+    /// membrane carries 0.2 mN and the shaft the rest of the push.
+    #[test]
+    fn a_still_needle_on_a_membrane_sticks_with_the_membrane_carrying_its_force() {
+        let g = Geometry::of(&eye(50.0, 0.0, 1.0, 2.0));
+        let mut c = Contact::new(262.0);
+        c.front_um = 260.0;
+        c.layer = 2;
+        c.intact = [false, true, true, true];
+        c.pressing = Some((2, 2.0));
+        // push K (302 − 262) = 0.4 mN; friction over the cut retina 2 × 250e-3 = 0.5 mN
+        advance(&mut c, &g, &still(302.0), &rules(0.0), &mut Vec::new());
+        assert_eq!(c.zeta_um, 262.0);
+        assert!((c.tip_mn - 0.2).abs() < 1e-12, "{c:?}");
+        assert!((c.friction_mn - 0.2).abs() < 1e-12, "{c:?}");
+        assert_eq!(c.pressing, Some((2, 2.0)));
+    }
+
+    /// At the front of a punctured layer the tip bears up to the cutting force (retina:
+    /// 0.2 mN) before it cuts; at the rigid sclera it bears any push.
+    #[test]
+    fn a_still_tip_at_the_front_bears_up_to_the_cutting_force_and_the_sclera_any_push() {
+        let g = Geometry::of(&eye(50.0, 0.0, 1.0, 0.0));
+        let mut c = Contact::new(100.0);
+        c.front_um = 100.0;
+        c.intact[0] = false;
+        // no friction (0 mN/mm): the push 0.15 mN all on the tip, below the cutting force
+        advance(&mut c, &g, &still(115.0), &rules(0.0), &mut Vec::new());
+        assert_eq!((c.zeta_um, c.front_um), (100.0, 100.0));
+        assert!((c.tip_mn - 0.15).abs() < 1e-12 && c.friction_mn == 0.0, "{c:?}");
+        // the sclera: beyond the last layer nothing gives
+        let mut s = Contact::new(480.0);
+        s.front_um = 480.0;
+        s.layer = LAYERS;
+        s.intact = [false; LAYERS];
+        advance(&mut s, &g, &still(580.0), &rules(0.0), &mut Vec::new());
+        assert_eq!(s.zeta_um, 480.0);
+        assert!((s.tip_mn - 1.0).abs() < 1e-12 && s.friction_mn == 0.0, "{s:?}");
+    }
+
+    /// A rolling needle cutting a punctured layer: the tip's force is the cutting force left by
+    /// slicing at the push velocity `(ζ − ζ_prev) / dt`, and the wall's push balances tip and
+    /// friction (achieved residual ~1e-12 mN).
+    #[test]
+    fn a_rolling_needle_cuts_at_the_sliced_force_of_its_push_velocity() {
+        let g = Geometry::of(&eye(50.0, 0.0, 1.0, 0.0));
+        let mut c = Contact::new(100.0);
+        c.front_um = 100.0;
+        c.intact[0] = false;
+        let m = Motion {
+            z_um: 150.0,
+            slide_um_s: 2000.0,
+            dt_s: 0.01,
+        };
+        let r = rules(0.8);
+        advance(&mut c, &g, &m, &r, &mut Vec::new());
+        assert!(c.zeta_um > 100.0 && c.front_um == c.zeta_um, "{c:?}");
+        let v = (c.zeta_um - 100.0) / m.dt_s;
+        let expected = sliced(0.2, 0.8, v, m.slide_um_s, r.band_um_s);
+        assert!(expected < 0.2 * 0.9, "slicing acts: {expected}");
+        assert!((c.tip_mn - expected).abs() < 1e-9, "{} vs {expected}", c.tip_mn);
+        assert!((K * (m.z_um - c.zeta_um) - c.tip_mn).abs() < 1e-9, "{c:?}");
+    }
+}
