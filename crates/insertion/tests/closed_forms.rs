@@ -290,7 +290,10 @@ mod one_step {
         // no friction (0 mN/mm): the push 0.15 mN all on the tip, below the cutting force
         advance(&mut c, &g, &still(115.0), &rules(0.0), &mut Vec::new());
         assert_eq!((c.zeta_um, c.front_um), (100.0, 100.0));
-        assert!((c.tip_mn - 0.15).abs() < 1e-12 && c.friction_mn == 0.0, "{c:?}");
+        assert!(
+            (c.tip_mn - 0.15).abs() < 1e-12 && c.friction_mn == 0.0,
+            "{c:?}"
+        );
         // the sclera: beyond the last layer nothing gives
         let mut s = Contact::new(480.0);
         s.front_um = 480.0;
@@ -298,7 +301,10 @@ mod one_step {
         s.intact = [false; LAYERS];
         advance(&mut s, &g, &still(580.0), &rules(0.0), &mut Vec::new());
         assert_eq!(s.zeta_um, 480.0);
-        assert!((s.tip_mn - 1.0).abs() < 1e-12 && s.friction_mn == 0.0, "{s:?}");
+        assert!(
+            (s.tip_mn - 1.0).abs() < 1e-12 && s.friction_mn == 0.0,
+            "{s:?}"
+        );
     }
 
     /// A rolling needle cutting a punctured layer: the tip's force is the cutting force left by
@@ -321,7 +327,85 @@ mod one_step {
         let v = (c.zeta_um - 100.0) / m.dt_s;
         let expected = sliced(0.2, 0.8, v, m.slide_um_s, r.band_um_s);
         assert!(expected < 0.2 * 0.9, "slicing acts: {expected}");
-        assert!((c.tip_mn - expected).abs() < 1e-9, "{} vs {expected}", c.tip_mn);
+        assert!(
+            (c.tip_mn - expected).abs() < 1e-9,
+            "{} vs {expected}",
+            c.tip_mn
+        );
         assert!((K * (m.z_um - c.zeta_um) - c.tip_mn).abs() < 1e-9, "{c:?}");
+    }
+
+    /// Karnopp's stick holds both ways and at its edge: a withdrawing needle drags the tissue
+    /// back only once its pull passes the friction, and a push within the 1 nN slack of the
+    /// friction limit (a step that slid exactly at it) does not move the tissue.
+    #[test]
+    fn the_stick_holds_both_ways_up_to_the_friction_limit_and_its_slack() {
+        let at = |z: f64| {
+            let (g, mut c) = in_channel();
+            advance(&mut c, &g, &still(z), &rules(0.0), &mut Vec::new());
+            c
+        };
+        // withdrawing by 10 µm: a pull of 0.1 mN held by 0.2 mN of friction
+        let c = at(90.0);
+        assert_eq!((c.zeta_um, c.tip_mn), (100.0, 0.0));
+        assert!((c.friction_mn + 0.1).abs() < 1e-12, "{c:?}");
+        // the friction limit ± 0.5 nN either way: held
+        for z in [100.0 + 20.00005, 100.0 - 19.99995] {
+            let c = at(z);
+            assert_eq!(c.zeta_um, 100.0, "z = {z}: {c:?}");
+        }
+        // 30 µm back: a pull of 0.3 mN drags the tissue back to ζ = z + F_f / K = 90 µm
+        let c = at(70.0);
+        assert!((c.zeta_um - 90.0).abs() < 1e-6, "{c:?}");
+    }
+
+    /// Which bound the tip meets at the front decides how a still needle shares a push with the
+    /// shaft's friction (retina cut, 0.5 mN of friction at the RPE's top, 260 µm): a punctured
+    /// membrane's layer bears up to its cutting force (1 mN), an intact membrane nothing until
+    /// indented; the front in a punctured layer with friction behind it bears up to the cutting
+    /// force and the friction the rest.
+    #[test]
+    fn the_front_bears_the_cutting_force_in_a_punctured_layer_and_nothing_at_an_intact_membrane() {
+        let g = Geometry::of(&eye(50.0, 0.0, 1.0, 2.0));
+        let at_rpe = |intact: bool, z: f64| {
+            let mut c = Contact::new(260.0);
+            c.front_um = 260.0;
+            c.layer = 2;
+            c.intact = [false, true, intact, true];
+            advance(&mut c, &g, &still(z), &rules(0.0), &mut Vec::new());
+            c
+        };
+        // push 0.3 mN
+        let punctured = at_rpe(false, 290.0);
+        assert_eq!(punctured.zeta_um, 260.0);
+        assert!(
+            (punctured.tip_mn - 0.3).abs() < 1e-12 && punctured.friction_mn.abs() < 1e-12,
+            "{punctured:?}"
+        );
+        let intact = at_rpe(true, 290.0);
+        assert_eq!(intact.zeta_um, 260.0);
+        assert!(
+            intact.tip_mn == 0.0 && (intact.friction_mn - 0.3).abs() < 1e-12,
+            "{intact:?}"
+        );
+        // in the retina at 100 µm, cut to there: 0.2 mN of friction, cutting force 0.2 mN
+        let in_retina = |z: f64| {
+            let mut c = Contact::new(100.0);
+            c.front_um = 100.0;
+            c.intact[0] = false;
+            advance(&mut c, &g, &still(z), &rules(0.0), &mut Vec::new());
+            c
+        };
+        let c = in_retina(130.0); // push 0.3 mN: the tip 0.2 (all it bears), the shaft 0.1
+        assert_eq!((c.zeta_um, c.front_um), (100.0, 100.0));
+        assert!(
+            (c.tip_mn - 0.2).abs() < 1e-12 && (c.friction_mn - 0.1).abs() < 1e-12,
+            "{c:?}"
+        );
+        let c = in_retina(110.0); // push 0.1 mN: all on the tip
+        assert!(
+            (c.tip_mn - 0.1).abs() < 1e-12 && c.friction_mn.abs() < 1e-12,
+            "{c:?}"
+        );
     }
 }
