@@ -73,3 +73,142 @@ pub fn check(
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::check;
+    use crate::tip::{TipOptions, TipResult};
+
+    const FIELD: [f64; 3] = [1000.0, 2000.0, 800.0];
+    const VOX: [f64; 3] = [10.0, 10.0, 5.0];
+
+    /// A plausible result: every figure well inside its bound.
+    fn good() -> TipResult {
+        TipResult {
+            tip_um: [500.0, 900.0, 400.0],
+            axis: [1.0, 0.0, 0.0],
+            radius_um: 100.0,
+            n_points: 200,
+            residual_um: 1.0,
+            inlier_fraction: 0.9,
+            threshold: 20.0,
+            noise_floor: 0.0,
+            noise_spread: 10.0,
+            arc_deg: 90.0,
+            length_um: 500.0,
+            n_components: 1,
+            component_fraction: 1.0,
+            shaft_at_boundary: true,
+            shadow_fraction: 1.0,
+        }
+    }
+
+    fn free(r: &TipResult) -> Result<(), String> {
+        check(r, FIELD, VOX, &TipOptions::default(), true)
+    }
+
+    fn with(f: impl FnOnce(&mut TipResult)) -> TipResult {
+        let mut r = good();
+        f(&mut r);
+        r
+    }
+
+    #[test]
+    fn a_plausible_result_passes() {
+        assert_eq!(free(&good()), Ok(()));
+    }
+
+    #[test]
+    fn the_tip_may_lie_on_the_fields_faces_but_not_beyond_them() {
+        for d in 0..3 {
+            let name = ["x", "y", "z"][d];
+            for edge in [0.0, FIELD[d]] {
+                assert_eq!(free(&with(|r| r.tip_um[d] = edge)), Ok(()), "{name} = {edge}");
+            }
+            for out in [-1e-6, FIELD[d] + 1e-6, f64::NAN, f64::INFINITY] {
+                let err = free(&with(|r| r.tip_um[d] = out)).unwrap_err();
+                assert!(err.contains("outside the field"), "{err}");
+                assert!(err.contains(&format!("({name} = ")), "{err}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_radius_is_positive_and_at_most_half_the_widest_side() {
+        // the widest side is y (2000 um): a radius of 1000 um fits, whatever x and z are
+        assert_eq!(free(&with(|r| r.radius_um = 1000.0)), Ok(()));
+        for bad in [1000.001, 0.0, -5.0, f64::NAN, f64::INFINITY] {
+            let err = free(&with(|r| {
+                r.radius_um = bad;
+                r.residual_um = 0.0;
+            }))
+            .unwrap_err();
+            assert!(err.contains("beyond the field (2000.0 um wide)"), "{bad}: {err}");
+        }
+    }
+
+    #[test]
+    fn the_visible_arc_needs_20_degrees_free_and_10_with_a_prior() {
+        assert_eq!(free(&with(|r| r.arc_deg = 20.0)), Ok(()));
+        let err = free(&with(|r| r.arc_deg = 19.99)).unwrap_err();
+        assert!(err.contains("at least 20 deg"), "{err}");
+        let prior = TipOptions {
+            radius_prior_um: Some((100.0, 5.0)),
+            ..TipOptions::default()
+        };
+        let known = |r: &TipResult| check(r, FIELD, VOX, &prior, true);
+        assert_eq!(known(&with(|r| r.arc_deg = 10.0)), Ok(()));
+        let err = known(&with(|r| r.arc_deg = 9.99)).unwrap_err();
+        assert!(err.contains("at least 10 deg"), "{err}");
+    }
+
+    #[test]
+    fn the_residual_bound_is_the_largest_of_4_dz_a_quarter_radius_and_2_um() {
+        // (voxel depth, radius, bound): each term the largest in turn
+        for (dz, radius, bound) in [(10.0, 100.0, 40.0), (5.0, 400.0, 100.0), (0.1, 4.0, 2.0)] {
+            let vox = [10.0, 10.0, dz];
+            let at = with(|r| {
+                r.radius_um = radius;
+                r.residual_um = bound;
+            });
+            let opts = TipOptions::default();
+            assert_eq!(check(&at, FIELD, vox, &opts, true), Ok(()), "dz {dz}");
+            let over = with(|r| {
+                r.radius_um = radius;
+                r.residual_um = bound * 1.001;
+            });
+            let err = check(&over, FIELD, vox, &opts, true).unwrap_err();
+            assert!(err.contains(&format!("more than {bound:.1} um")), "{err}");
+        }
+    }
+
+    #[test]
+    fn the_radius_may_stray_3_sigma_from_its_prior_either_way() {
+        let prior = TipOptions {
+            radius_prior_um: Some((100.0, 4.0)),
+            ..TipOptions::default()
+        };
+        let known = |radius: f64| check(&with(|r| r.radius_um = radius), FIELD, VOX, &prior, true);
+        assert_eq!(known(112.0), Ok(()));
+        assert_eq!(known(88.0), Ok(()));
+        for bad in [112.01, 87.99] {
+            let err = known(bad).unwrap_err();
+            assert!(err.contains("3 sigma from the prior 100.0 +- 4.0"), "{err}");
+        }
+        // without a prior any radius in the field passes
+        assert_eq!(free(&with(|r| r.radius_um = 150.0)), Ok(()));
+    }
+
+    #[test]
+    fn half_the_points_must_be_inliers() {
+        assert_eq!(free(&with(|r| r.inlier_fraction = 0.5)), Ok(()));
+        let err = free(&with(|r| r.inlier_fraction = 0.49)).unwrap_err();
+        assert!(err.contains("only 49 %"), "{err}");
+    }
+
+    #[test]
+    fn a_body_that_never_leaves_the_field_has_no_tip() {
+        let err = check(&good(), FIELD, VOX, &TipOptions::default(), false).unwrap_err();
+        assert!(err.contains("does not leave the field"), "{err}");
+    }
+}
