@@ -380,3 +380,269 @@ fn surface_of(
     };
     pos.is_finite().then_some(pos * dz)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A Gaussian point spread in dB is a parabola: `peak - a (k - k0)^2`, floored at 0.
+    fn parabola(n: usize, k0: f64, peak: f32, a: f32) -> Vec<f32> {
+        (0..n)
+            .map(|k| (peak - a * ((k as f64 - k0) as f32).powi(2)).max(0.0))
+            .collect()
+    }
+
+    #[test]
+    fn a_point_spread_echo_sits_at_its_parabolas_vertex() {
+        // samples 1..=5 above the floor; the vertex at 3.3 samples, dz 4 um
+        let col = parabola(7, 3.3, 10.0, 1.0);
+        let z = surface_of(&col, 1, 5, 4.0, [0.0, 2.0]).unwrap();
+        assert!((z - 13.2).abs() < 1e-5, "{z}");
+        let z = surface_of(&parabola(7, 2.7, 10.0, 1.0), 1, 5, 2.0, [0.0, 2.0]).unwrap();
+        assert!((z - 5.4).abs() < 1e-5, "{z}");
+    }
+
+    #[test]
+    fn a_clipped_echo_sits_at_its_plateaus_middle() {
+        let col = [0.0, 5.0, 10.0, 10.0, 10.0, 5.0, 0.0];
+        let z = surface_of(&col, 1, 5, 4.0, [0.0, 2.0]).unwrap();
+        assert_eq!(z, 12.0);
+        // a plateau reaching the end of the window: its next sample is the floor's
+        let col = [0.0, 6.0, 10.0, 10.0];
+        assert_eq!(surface_of(&col, 1, 3, 2.0, [0.0, 2.0]), Some(5.0));
+    }
+
+    #[test]
+    fn a_solid_run_longer_than_40_um_sits_at_its_leading_edges_half_level() {
+        // 15 samples of 4 um (60 um), the first at 6, the rest at 10, the floor at 0 before it:
+        // half level 0.5 * (146 / 15) crossed 0.811 of the way from the sample before
+        let mut col = vec![0.0f32; 3];
+        col.extend([6.0f32].iter().chain(&[10.0; 14]));
+        col.push(0.0);
+        let z = surface_of(&col, 3, 17, 4.0, [0.0, 2.0]).unwrap();
+        let expect = (2.0 + (0.5 * 146.0 / 15.0) / 6.0) * 4.0;
+        assert!((z - expect).abs() < 1e-9, "{z} vs {expect}");
+        // no sample before it: half a sample before the run
+        let z = surface_of(&col[3..], 0, 14, 4.0, [0.0, 2.0]).unwrap();
+        assert_eq!(z, -2.0);
+    }
+
+    #[test]
+    fn a_flat_run_of_exactly_40_um_is_a_plateau_and_one_sample_more_is_solid() {
+        let mut col = vec![0.0f32];
+        col.extend([10.0f32; 10]);
+        col.push(0.0);
+        // 10 x 4 um: not longer than 40 um, a plateau from sample 1 to 10
+        assert_eq!(surface_of(&col, 1, 10, 4.0, [0.0, 2.0]), Some(22.0));
+        col.insert(1, 10.0);
+        // 11 x 4 um: solid, the edge halfway between the floor and the run's level
+        assert_eq!(surface_of(&col, 1, 11, 4.0, [0.0, 2.0]), Some(2.0));
+    }
+
+    #[test]
+    fn a_long_run_fading_towards_its_far_end_is_not_solid() {
+        // a tilted surface through a wide spot: 20 samples, the peak near the top, the far third
+        // down to the threshold
+        let mut col = vec![0.0f32];
+        col.extend((0..20).map(|k| 10.0 - 8.0 * ((k as f32 - 2.0).abs() / 18.0)));
+        col.push(0.0);
+        // the peak at sample 3, neighbours symmetric: the vertex on it
+        let z = surface_of(&col, 1, 20, 4.0, [0.0, 2.0]).unwrap();
+        assert!((z - 12.0).abs() < 1e-5, "{z}");
+    }
+
+    #[test]
+    fn the_quarter_level_is_the_4th_smallest_of_16_spread_samples() {
+        // 64 samples, every 4th read: values 100 - k, the 16 read are 100, 96, ..., 40
+        let col: Vec<f32> = (0..64).map(|k| 100.0 - k as f32).collect();
+        assert_eq!(quarter_level(&col), 52.0);
+        // 16 or fewer samples: all read
+        let col = [9.0f32, 1.0, 7.0, 3.0, 5.0, 2.0, 8.0];
+        assert_eq!(quarter_level(&col), 5.0);
+        let col = [9u8, 1, 7, 3, 5, 2, 8];
+        assert_eq!(quarter_level(&col), 5.0);
+        // fewer than four: the largest
+        assert_eq!(quarter_level(&[5.0f32, 1.0, 3.0]), 5.0);
+        assert_eq!(quarter_level::<f32>(&[]), f32::NEG_INFINITY);
+        // ties kept: two equal lows and two others
+        assert_eq!(quarter_level(&[4.0f32, 1.0, 1.0, 6.0, 2.0]), 4.0);
+    }
+
+    #[test]
+    fn a_shadow_allows_a_quarter_of_its_samples_loud() {
+        // echo ends at 5: the shadow is samples 8..20 (12), at most 3 above the quiet level
+        let mut col = vec![0.0f32; 40];
+        col[6] = 9.0;
+        col[7] = 9.0; // within the point spread's tail: not counted
+        col[20] = 9.0; // past the shadow
+        assert!(has_shadow(&col, 5, 1.0, 12));
+        for k in [8, 12, 19] {
+            col[k] = 9.0;
+        }
+        assert!(has_shadow(&col, 5, 1.0, 12));
+        col[15] = 1.0; // at the quiet level: not loud
+        assert!(has_shadow(&col, 5, 1.0, 12));
+        col[15] = 1.01;
+        assert!(!has_shadow(&col, 5, 1.0, 12));
+    }
+
+    #[test]
+    fn an_echo_too_near_the_bottom_has_no_shadow() {
+        let col = vec![0.0f32; 20];
+        // 8 samples left below (12..20): enough, whatever the shadow's length beyond 8
+        assert!(has_shadow(&col, 9, 1.0, 12));
+        // 7 left: too few
+        assert!(!has_shadow(&col, 10, 1.0, 12));
+        // a shadow of 6: 6 samples do
+        assert!(has_shadow(&col, 11, 1.0, 6));
+        assert!(!has_shadow(&col, 12, 1.0, 6));
+        assert!(!has_shadow(&col, 19, 1.0, 6));
+    }
+
+    #[test]
+    fn the_finite_test_refuses_nan_and_both_infinities() {
+        assert!(all_finite(&[0.0, -1.0, f32::MAX, f32::MIN, f32::MIN_POSITIVE]));
+        assert!(all_finite(&[]));
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            assert!(!all_finite(&[1.0, bad, 2.0]), "{bad}");
+        }
+    }
+
+    fn echo(peak: f32, shadow: bool) -> Echo {
+        Echo {
+            z_um: f64::from(peak),
+            peak,
+            shadow,
+        }
+    }
+
+    #[test]
+    fn candidates_keep_shadows_first_brightest_first_and_one_without() {
+        let mut out: Candidates = [None; MAX_CANDIDATES];
+        insert(&mut out, echo(5.0, false));
+        insert(&mut out, echo(3.0, true));
+        assert_eq!(out, [Some(echo(3.0, true)), Some(echo(5.0, false)), None]);
+        // a dimmer echo without a shadow does not replace the one kept; a brighter one does
+        insert(&mut out, echo(4.0, false));
+        assert_eq!(out[1], Some(echo(5.0, false)));
+        insert(&mut out, echo(6.0, false));
+        assert_eq!(out, [Some(echo(3.0, true)), Some(echo(6.0, false)), None]);
+        insert(&mut out, echo(7.0, true));
+        insert(&mut out, echo(2.0, true));
+        assert_eq!(
+            out,
+            [
+                Some(echo(7.0, true)),
+                Some(echo(3.0, true)),
+                Some(echo(2.0, true))
+            ]
+        );
+        // full: the brightest shadows stay, the dimmest falls off; dimmer ones are not kept
+        insert(&mut out, echo(4.0, true));
+        assert_eq!(
+            out,
+            [
+                Some(echo(7.0, true)),
+                Some(echo(4.0, true)),
+                Some(echo(3.0, true))
+            ]
+        );
+        insert(&mut out, echo(1.0, true));
+        insert(&mut out, echo(9.0, false));
+        assert_eq!(out[2], Some(echo(3.0, true)));
+    }
+
+    /// Noise at 0 with spread 1 and its 25th percentile at 0: an A-scan at 0 keeps the
+    /// threshold 2 (its own level is 1.6) and its quiet level is 1.
+    const STATS: NoiseStats = NoiseStats {
+        floor: 0.0,
+        spread: 1.0,
+        threshold: 2.0,
+        max: 20.0,
+        min: -5.0,
+        q25: 0.0,
+    };
+
+    fn run(col: &[f32], rows: &[f32], max_run: usize) -> Candidates {
+        let lv = Levels {
+            stats: &STATS,
+            rows,
+            threshold: STATS.threshold,
+        };
+        echoes_in(col, 4.0, &lv, 12, max_run, &mut Vec::new())
+    }
+
+    fn add(col: &mut [f32], k0: f64, peak: f32) {
+        for (k, v) in col.iter_mut().enumerate() {
+            *v = v.max(peak - 2.0 * ((k as f64 - k0) as f32).powi(2));
+        }
+    }
+
+    #[test]
+    fn an_echo_with_quiet_beneath_is_found_at_its_vertex_with_a_shadow() {
+        let mut col = vec![0.0f32; 64];
+        // straddling the 16-sample blocks the search skips by
+        add(&mut col, 15.6, 10.0);
+        let rows = vec![f32::NEG_INFINITY; 64];
+        let c = run(&col, &rows, 250);
+        let e = c[0].unwrap();
+        assert!((e.z_um - 15.6 * 4.0).abs() < 1e-4, "{e:?}");
+        assert!(e.shadow && c[1].is_none());
+        assert_eq!(e.peak, col[16]);
+    }
+
+    #[test]
+    fn an_echo_over_loud_samples_has_no_shadow_and_one_such_is_kept() {
+        let mut col = vec![0.0f32; 64];
+        add(&mut col, 10.0, 8.0);
+        add(&mut col, 30.0, 12.0);
+        // tissue beneath both: above the A-scan's quiet level (1), under the threshold
+        for v in col.iter_mut().skip(13) {
+            *v = v.max(1.5);
+        }
+        let rows = vec![f32::NEG_INFINITY; 64];
+        let c = run(&col, &rows, 250);
+        let e = c[0].unwrap();
+        assert!(!e.shadow && (e.z_um - 120.0).abs() < 1e-4, "{c:?}");
+        assert!(c[1].is_none());
+    }
+
+    #[test]
+    fn a_rows_own_threshold_hides_an_echo_at_its_depth() {
+        let mut col = vec![0.0f32; 64];
+        add(&mut col, 20.0, 10.0);
+        add(&mut col, 40.0, 10.0);
+        let mut rows = vec![f32::NEG_INFINITY; 64];
+        rows[18..23].fill(10.5);
+        let c = run(&col, &rows, 250);
+        assert!((c[0].unwrap().z_um - 160.0).abs() < 1e-4, "{c:?}");
+        assert!(c[1].is_none());
+        // at the row's level exactly, the echo's peak passes
+        rows[20] = 10.0;
+        let c = run(&col, &rows, 250);
+        assert!(c[1].is_some(), "{c:?}");
+    }
+
+    #[test]
+    fn a_streak_lifting_the_whole_ascan_is_no_echo_but_an_echo_on_it_is() {
+        // the A-scan at 3 (above the threshold 2): its own level is 0 + 3 + 1.6 = 4.6
+        let mut col = vec![3.0f32; 64];
+        let rows = vec![f32::NEG_INFINITY; 64];
+        assert_eq!(run(&col, &rows, 250), [None; MAX_CANDIDATES]);
+        col[30] = 4.6;
+        let c = run(&col, &rows, 250);
+        assert!((c[0].unwrap().z_um - 120.0).abs() < 1e-9, "{c:?}");
+        col[30] = 4.59;
+        assert_eq!(run(&col, &rows, 250), [None; MAX_CANDIDATES]);
+    }
+
+    #[test]
+    fn a_run_longer_than_the_longest_echo_is_skipped() {
+        let mut col = vec![0.0f32; 64];
+        col[10..16].fill(10.0);
+        let rows = vec![f32::NEG_INFINITY; 64];
+        // 6 samples: last - top = 5
+        assert!(run(&col, &rows, 5)[0].is_some());
+        assert!(run(&col, &rows, 4)[0].is_none());
+    }
+}
