@@ -251,3 +251,210 @@ pub fn stats_of(sample: &[f32]) -> NoiseStats {
         q25,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `n` quantiles of a triangular law on [0, 2] with its mode at 1 (floor 1, q05 = 0.316,
+    /// q25 = 0.707, q50 = 1, q75 = 1.293), shuffled by a fixed stride.
+    fn triangle(n: usize) -> Vec<f32> {
+        let q = |u: f64| {
+            if u <= 0.5 {
+                (2.0 * u).sqrt()
+            } else {
+                2.0 - (2.0 * (1.0 - u)).sqrt()
+            }
+        };
+        let mut v: Vec<f32> = (0..n).map(|i| q((i as f64 + 0.5) / n as f64) as f32).collect();
+        v.rotate_left(n / 3);
+        v
+    }
+
+    fn close(a: f32, b: f64, tol: f64) -> bool {
+        (f64::from(a) - b).abs() < tol
+    }
+
+    #[test]
+    fn a_symmetric_noise_law_gives_its_mode_and_mode_minus_q05() {
+        let s = stats_of(&triangle(20000));
+        // histogram bins are 2/1024 wide: the figures agree to a bin or two (achieved 1-2e-3)
+        assert!(close(s.floor, 1.0, 5e-3), "{s:?}");
+        let spread = 1.0 - 0.1f64.sqrt();
+        assert!(close(s.spread, spread, 5e-3), "{s:?}");
+        assert!(close(s.threshold, 1.0 + 2.0 * spread, 1e-2), "{s:?}");
+        assert_eq!(s.threshold, s.floor + SPREADS_ABOVE_NOISE * s.spread);
+        assert!(close(s.q25, 0.5f64.sqrt(), 5e-3), "{s:?}");
+        // the extreme quantiles, at u = 0.5 / n and 1 - 0.5 / n
+        let edge = (1.0 / 20000f64).sqrt();
+        assert!(close(s.min, edge, 1e-6) && close(s.max, 2.0 - edge, 1e-6), "{s:?}");
+    }
+
+    #[test]
+    fn a_mode_above_the_median_is_the_floor_and_one_below_gives_the_median() {
+        // density 2x on [0, 1]: mode at the top (smoothed over 5 bins: 2.5 bins below it),
+        // median 0.707, q05 0.224
+        let n = 20000;
+        let up: Vec<f32> = (0..n).map(|i| ((i as f64 + 0.5) / n as f64).sqrt() as f32).collect();
+        let s = stats_of(&up);
+        assert!(close(s.floor, 1.0 - 2.5 / 1024.0, 2e-3), "{s:?}");
+        assert!(close(s.spread, 1.0 - 0.05f64.sqrt(), 5e-3), "{s:?}");
+        // density 2(1 - x): mode at the bottom, the median 0.293 is the floor, the spread the
+        // median minus q05 (0.025)
+        let down: Vec<f32> = up.iter().map(|&v| 1.0 - v).collect();
+        let s = stats_of(&down);
+        let (q50, q05) = (1.0 - 0.5f64.sqrt(), 1.0 - 0.95f64.sqrt());
+        assert!(close(s.floor, q50, 3e-3), "{s:?}");
+        assert!(close(s.spread, q50 - q05, 3e-3), "{s:?}");
+    }
+
+    /// The triangular law with its lowest `clipped` samples set to the next one (a window
+    /// whose bottom cuts into the noise).
+    fn clipped(n: usize, clipped: usize) -> Vec<f32> {
+        let mut v = triangle(n);
+        v.sort_by(f32::total_cmp);
+        let at = v[clipped - 1];
+        v[..clipped].fill(at);
+        v.rotate_left(n / 3);
+        v
+    }
+
+    #[test]
+    fn a_clipped_lower_tail_is_read_from_the_quantiles_above_it() {
+        let (q25, q50, q75) = (0.5f64.sqrt(), 1.0, 2.0 - 0.5f64.sqrt());
+        // under 4 % at the minimum: not clipped, mode minus q05
+        let s = stats_of(&clipped(10000, 399));
+        assert!(close(s.spread, 1.0 - 0.1f64.sqrt(), 5e-3), "{s:?}");
+        // 4 % to 20 %: 3.38 (median - q25)
+        for k in [400, 1999] {
+            let s = stats_of(&clipped(10000, k));
+            assert!(close(s.spread, 3.38 * (q50 - q25), 2e-2), "{k}: {s:?}");
+        }
+        // 20 % and more: 4.29 (q75 - median)
+        let s = stats_of(&clipped(10000, 2000));
+        assert!(close(s.spread, 4.29 * (q75 - q50), 2e-2), "{s:?}");
+    }
+
+    #[test]
+    fn a_noise_free_background_counts_2_percent_of_the_range_as_brighter() {
+        let mut v = vec![0.0f32; 900];
+        v.extend([10.0f32; 100]);
+        let s = stats_of(&v);
+        // the floor in the middle of the lowest bin (10 / 1024 wide)
+        let floor = 0.5 * 10.0 / 1024.0;
+        assert!(close(s.floor, floor, 1e-6), "{s:?}");
+        assert!(close(s.spread, 0.02 * (10.0 - floor), 1e-6), "{s:?}");
+        assert_eq!((s.min, s.max, s.q25), (0.0, 10.0, 0.0));
+    }
+
+    #[test]
+    fn an_empty_or_constant_sample_has_no_threshold() {
+        let s = stats_of(&[]);
+        assert_eq!(
+            s,
+            NoiseStats {
+                floor: 0.0,
+                spread: 0.0,
+                threshold: f32::INFINITY,
+                max: 0.0,
+                min: 0.0,
+                q25: 0.0
+            }
+        );
+        let s = stats_of(&[3.5; 10]);
+        assert_eq!((s.floor, s.max, s.min, s.q25, s.spread), (3.5, 3.5, 3.5, 3.5, 0.0));
+        assert_eq!(s.threshold, f32::INFINITY);
+    }
+
+    /// `n` A-scans of `nz` rows; row k of A-scan a at `level(k)`, one A-scan in three raised
+    /// by 100 (the median ignores it).
+    fn rows_sample(n: usize, nz: usize, level: impl Fn(usize) -> f32) -> Vec<f32> {
+        (0..n)
+            .flat_map(|a| (0..nz).map(move |k| (a, k)))
+            .map(|(a, k)| level(k) + if a % 3 == 0 { 100.0 } else { 0.0 })
+            .collect()
+    }
+
+    #[test]
+    fn the_quiet_rows_are_the_lowest_40_percent_by_median() {
+        // 30 rows, the level a permutation of 0..30: the 12 lowest levels
+        let level = |k: usize| ((k * 7) % 30) as f32;
+        let rows = quiet_rows(&rows_sample(10, 30, level), 10, 30);
+        let want: Vec<usize> = (0..30).filter(|&k| level(k) < 12.0).collect();
+        assert_eq!(rows, want);
+        // at least 8 rows: 20 rows keep 8, 9 rows keep 8 (the loudest goes)
+        let rows = quiet_rows(&rows_sample(10, 20, |k| k as f32), 10, 20);
+        assert_eq!(rows, (0..8).collect::<Vec<_>>());
+        let rows = quiet_rows(&rows_sample(5, 9, |k| (8 - k) as f32), 5, 9);
+        assert_eq!(rows, (1..9).collect::<Vec<_>>());
+        // a shallow volume or no A-scans: every row
+        assert_eq!(quiet_rows(&rows_sample(5, 8, |k| k as f32), 5, 8), (0..8).collect::<Vec<_>>());
+        assert_eq!(quiet_rows(&[], 0, 12), (0..12).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn a_row_without_finite_samples_is_never_quiet() {
+        // rows 0..4 hold -inf only ("no signal"): the quiet rows are the lowest finite ones
+        let level = |k: usize| if k < 4 { f32::NEG_INFINITY } else { k as f32 };
+        let rows = quiet_rows(&rows_sample(10, 20, level), 10, 20);
+        assert_eq!(rows, (4..12).collect::<Vec<_>>());
+    }
+
+    /// A 16 x 16 x 32 volume of seeded uniform noise on [0, 10], with row 5 at 7 everywhere (a
+    /// DC line) and row 9 at 7 but for a 0.2-wide ripple.
+    fn dc_volume() -> Vec<f32> {
+        let mut state = 0x2545_F491_4F6C_DD1Du64;
+        let mut v = Vec::with_capacity(16 * 16 * 32);
+        for a in 0..256 {
+            for k in 0..32 {
+                state ^= state << 13;
+                state ^= state >> 7;
+                state ^= state << 17;
+                let u = (state >> 40) as f32 / (1u64 << 24) as f32;
+                v.push(match k {
+                    5 => 7.0,
+                    9 => 7.0 + 0.2 * (a % 5) as f32 / 4.0,
+                    _ => 10.0 * u,
+                });
+            }
+        }
+        v
+    }
+
+    #[test]
+    fn a_row_at_one_level_across_the_field_gets_its_own_threshold() {
+        let v = dc_volume();
+        let view = VolumeView::c_order(&v, [16, 16, 32], [8.0, 8.0, 4.0]).unwrap();
+        let stats = noise_stats(&view);
+        // uniform noise on [0, 10]: the floor near the median (5), the spread near 5 - 0.5;
+        // the quietest rows' medians lie a little below (achieved 4.64 and 4.17)
+        assert!(close(stats.floor, 4.7, 0.3) && close(stats.spread, 4.2, 0.3), "{stats:?}");
+        let rows = row_thresholds(&view, &stats);
+        assert_eq!(rows.len(), 32);
+        assert_eq!(rows[5], 7.0 + 0.5 * stats.spread);
+        // the ripple's median 7.1 minus its 5th percentile 7.0, twice, above the median
+        assert!(close(rows[9], 7.1 + 2.0 * 0.1 + 0.5 * f64::from(stats.spread), 1e-5), "{}", rows[9]);
+        for (k, &t) in rows.iter().enumerate() {
+            if k != 5 && k != 9 {
+                assert_eq!(t, f32::NEG_INFINITY, "row {k}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_row_with_under_8_finite_samples_has_no_threshold_of_its_own() {
+        let mut v = dc_volume();
+        // row 5 (the DC line) holds -inf but in 8 A-scans, then in 7
+        for (a, col) in v.chunks_mut(32).enumerate() {
+            if a >= 8 {
+                col[5] = f32::NEG_INFINITY;
+            }
+        }
+        let view = VolumeView::c_order(&v, [16, 16, 32], [8.0, 8.0, 4.0]).unwrap();
+        let stats = noise_stats(&view);
+        assert!(row_thresholds(&view, &stats)[5].is_finite());
+        v.chunks_mut(32).nth(7).unwrap()[5] = f32::NEG_INFINITY;
+        let view = VolumeView::c_order(&v, [16, 16, 32], [8.0, 8.0, 4.0]).unwrap();
+        assert_eq!(row_thresholds(&view, &stats)[5], f32::NEG_INFINITY);
+    }
+}
