@@ -359,3 +359,292 @@ pub fn at_edge(i: usize, j: usize, z_um: f64, g: &Grid) -> bool {
         || z_um <= g.depth_um[0]
         || z_um >= g.depth_um[1]
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::apex::{ends_leaving, split_at_apex};
+    use crate::segment::Echo;
+
+    /// 20 x 20 A-scans of 10 um, the usable depth 6..500 um, neighbours joined within 40 um.
+    const G: Grid = Grid {
+        nx: 20,
+        ny: 20,
+        dxy: [10.0, 10.0],
+        depth_um: [6.0, 500.0],
+        jump_um: 40.0,
+    };
+
+    fn empty() -> Vec<Candidates> {
+        vec![[None; MAX_CANDIDATES]; G.nx * G.ny]
+    }
+
+    /// Puts an echo at depth `z` into the first free slot of A-scan (i, j).
+    fn put(c: &mut [Candidates], i: usize, j: usize, z: f64, shadow: bool) {
+        let slot = c[i * G.ny + j].iter_mut().find(|e| e.is_none()).unwrap();
+        *slot = Some(Echo {
+            z_um: z,
+            peak: 10.0,
+            shadow,
+        });
+    }
+
+    fn scans(b: &Body) -> Vec<usize> {
+        b.members.iter().map(|m| m.0).collect()
+    }
+
+    #[test]
+    fn the_tool_is_the_body_with_one_end_leaving_the_field_not_the_largest() {
+        let mut c = empty();
+        // the tool: along x at j = 10 from the field's edge to i = 12, 13 A-scans
+        for i in 0..=12 {
+            put(&mut c, i, 10, 100.0, true);
+        }
+        // inside the field, two rows thick: 26 A-scans, no end leaving (score 26 x 0.35)
+        for i in 5..=17 {
+            put(&mut c, i, 3, 200.0, true);
+            put(&mut c, i, 4, 200.0, true);
+        }
+        // across the whole field, both ends leaving (score 20 x 0.5)
+        for i in 0..20 {
+            put(&mut c, i, 16, 300.0, true);
+        }
+        let (b, mut labels) = find_tool(&c, &G).unwrap();
+        assert_eq!(scans(&b), (0..=12).map(|i| i * G.ny + 10).collect::<Vec<_>>());
+        assert_eq!(b.n_bodies, 3);
+        assert_eq!(b.fraction, 13.0 / 59.0);
+        assert_eq!(b.shadow_fraction, 1.0);
+        assert_eq!(labels.root(10, 0), b.root);
+        assert_ne!(labels.root(5 * G.ny + 3, 0), b.root);
+    }
+
+    #[test]
+    fn a_body_keeps_the_shallowest_echo_of_each_ascan() {
+        let mut c = empty();
+        for i in 0..=12 {
+            // a deeper echo (joined through the neighbours, 30 um apart) first in odd A-scans
+            if i % 2 == 1 {
+                put(&mut c, i, 10, 130.0, i % 4 == 1);
+            }
+            put(&mut c, i, 10, 100.0, true);
+        }
+        let (b, _) = find_tool(&c, &G).unwrap();
+        assert_eq!(b.n_bodies, 1);
+        assert_eq!(scans(&b).len(), 13);
+        for &(a, s) in &b.members {
+            assert_eq!(c[a][s].unwrap().z_um, 100.0, "A-scan {a}");
+        }
+        // every candidate is the body's: the fraction counts them all
+        assert_eq!(b.fraction, 1.0);
+        assert_eq!(b.shadow_fraction, 1.0);
+    }
+
+    #[test]
+    fn neighbours_join_across_both_diagonals_within_the_depth_jump() {
+        let mut c = empty();
+        for k in 2..16 {
+            put(&mut c, k, k, 100.0, true);
+            put(&mut c, k, 19 - k, 300.0, true);
+        }
+        let (b, _) = find_tool(&c, &G).unwrap();
+        assert_eq!(b.n_bodies, 2);
+        assert_eq!(b.members.len(), 14);
+        // depth steps of exactly the jump join; a hair more splits
+        for (step, bodies) in [(40.0, 1), (40.001, 2)] {
+            let mut c = empty();
+            for i in 0..16 {
+                for j in [8, 9] {
+                    put(&mut c, i, j, if i < 8 { 100.0 } else { 100.0 + step }, true);
+                }
+            }
+            let (b, _) = find_tool(&c, &G).unwrap();
+            assert_eq!(b.n_bodies, bodies, "step {step}");
+        }
+    }
+
+    #[test]
+    fn a_body_needs_12_ascans() {
+        for (n, ok) in [(11, false), (12, true)] {
+            let mut c = empty();
+            for i in 0..n {
+                put(&mut c, i, 8, 100.0, true);
+            }
+            put(&mut c, 15, 15, 300.0, true);
+            match find_tool(&c, &G) {
+                Ok((b, _)) => assert!(ok && b.members.len() == n),
+                Err(e) => {
+                    assert!(!ok, "{n}: {e}");
+                    assert_eq!(
+                        e,
+                        "12 strong echoes in 2 bodies, the largest of 11 A-scans; at least 12 are \
+                         needed: check that the tool is in the field of view, or pass a lower threshold"
+                    );
+                }
+            }
+        }
+        assert_eq!(find_tool(&empty(), &G).unwrap_err(), "no A-scan shows a strong echo");
+    }
+
+    #[test]
+    fn a_body_half_of_which_casts_no_shadow_is_tissue() {
+        for (shadows, ok) in [(6, false), (7, true)] {
+            let mut c = empty();
+            for i in 0..14 {
+                put(&mut c, i, 8, 100.0, i < shadows);
+            }
+            match find_tool(&c, &G) {
+                Ok((b, _)) => assert!(ok && b.shadow_fraction == 0.5),
+                Err(e) => {
+                    assert!(!ok, "{e}");
+                    assert!(e.contains("0 layer(s)") && e.contains("and 1 bodies that cast no shadow"), "{e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_body_spanning_the_field_is_a_sheet_unless_thin_and_elongated() {
+        // a square 16 A-scans wide (0.8 of the field each way): a sheet
+        let mut c = empty();
+        for i in 2..18 {
+            for j in 2..18 {
+                put(&mut c, i, j, 100.0, true);
+            }
+        }
+        let e = find_tool(&c, &G).unwrap_err();
+        assert!(e.contains("form 1 layer(s)") && e.contains("and 0 bodies"), "{e}");
+        // 15 wide (0.75): not a sheet
+        let mut c = empty();
+        for i in 2..17 {
+            for j in 2..17 {
+                put(&mut c, i, j, 100.0, true);
+            }
+        }
+        assert_eq!(find_tool(&c, &G).unwrap().0.members.len(), 225);
+        // a plus sign across the field covers 10 % of it, but is not elongated: a sheet
+        let mut c = empty();
+        for k in 0..20 {
+            put(&mut c, k, 10, 100.0, true);
+            if k != 10 {
+                put(&mut c, 10, k, 100.0, true);
+            }
+        }
+        assert!(find_tool(&c, &G).unwrap_err().contains("form 1 layer(s)"));
+        // a diagonal line across the field: elongated, a tool
+        let mut c = empty();
+        for k in 0..20 {
+            put(&mut c, k, k, 100.0, true);
+        }
+        assert_eq!(find_tool(&c, &G).unwrap().0.members.len(), 20);
+    }
+
+    fn stats_of(xy: &[(f64, f64)]) -> Stats {
+        let mut st = Stats::default();
+        for &(x, y) in xy {
+            st.n += 1;
+            st.m = [
+                st.m[0] + x,
+                st.m[1] + y,
+                st.m[2] + x * x,
+                st.m[3] + x * y,
+                st.m[4] + y * y,
+            ];
+        }
+        st
+    }
+
+    #[test]
+    fn lateral_variances_are_the_principal_variances_of_the_positions() {
+        let close = |(a, b): (f64, f64), (c, d): (f64, f64)| (a - c).abs() < 1e-9 && (b - d).abs() < 1e-9;
+        let line = stats_of(&[(0.0, 0.0), (10.0, 0.0), (20.0, 0.0)]);
+        assert!(close(lateral_variances(&line), (200.0 / 3.0, 0.0)));
+        let diag = stats_of(&[(0.0, 0.0), (10.0, 10.0), (20.0, 20.0)]);
+        assert!(close(lateral_variances(&diag), (400.0 / 3.0, 0.0)));
+        let rect = stats_of(&[(0.0, 0.0), (20.0, 0.0), (0.0, 10.0), (20.0, 10.0)]);
+        assert!(close(lateral_variances(&rect), (100.0, 25.0)));
+        // the same rectangle turned by 30 degrees
+        let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let turned: Vec<(f64, f64)> = [(0.0, 0.0), (20.0, 0.0), (0.0, 10.0), (20.0, 10.0)]
+            .iter()
+            .map(|&(x, y)| (c * x - s * y + 5.0, s * x + c * y - 3.0))
+            .collect();
+        assert!(close(lateral_variances(&stats_of(&turned)), (100.0, 25.0)));
+    }
+
+    #[test]
+    fn the_edge_is_two_ascans_wide_laterally_and_inclusive_in_depth() {
+        let mid = |i: usize, j: usize| at_edge(i, j, 100.0, &G);
+        for k in [0, 1, 18, 19] {
+            assert!(mid(k, 10) && mid(10, k), "{k}");
+        }
+        for k in [2, 10, 17] {
+            assert!(!mid(k, 10) && !mid(10, k), "{k}");
+        }
+        assert!(at_edge(10, 10, 6.0, &G) && at_edge(10, 10, 500.0, &G));
+        assert!(!at_edge(10, 10, 6.001, &G) && !at_edge(10, 10, 499.999, &G));
+    }
+
+    fn point(i: usize, j: usize, z: f64, edge: bool) -> Point {
+        Point {
+            a: i * G.ny + j,
+            slot: 0,
+            xy: [i as f64 * G.dxy[0], j as f64 * G.dxy[1]],
+            z,
+            edge,
+            shadow: true,
+        }
+    }
+
+    /// Two rows of A-scans along x, depth `z(i)`.
+    fn rows(z: impl Fn(usize) -> f64) -> Vec<Point> {
+        (0..20)
+            .flat_map(|i| [9, 10].map(|j| (i, j)))
+            .map(|(i, j)| point(i, j, z(i), false))
+            .collect()
+    }
+
+    #[test]
+    fn a_v_touching_the_top_splits_at_its_apex() {
+        let v = |base: f64| rows(move |i| base + 10.0 * (i as f64 - 10.0).abs());
+        let parts = split_at_apex(v(10.0), &G);
+        assert_eq!(parts.len(), 2);
+        assert_eq!((parts[0].len(), parts[1].len()), (22, 18));
+        assert!(parts[0].iter().all(|p| p.xy[0] <= 100.0));
+        // the apex lower than the top band (6 + 40 um): whole
+        assert_eq!(split_at_apex(v(46.0), &G).len(), 2);
+        assert_eq!(split_at_apex(v(46.5), &G).len(), 1);
+        // a straight shaft leaving through the top: whole
+        assert_eq!(split_at_apex(rows(|i| 10.0 + 10.0 * i as f64), &G).len(), 1);
+        // arms rising less than 20 um on average: whole
+        let shallow = rows(|i| 10.0 + 3.0 * (i as f64 - 10.0).abs());
+        assert_eq!(split_at_apex(shallow, &G).len(), 1);
+        assert_eq!(split_at_apex(Vec::new(), &G).len(), 1);
+    }
+
+    #[test]
+    fn an_arm_of_under_12_points_does_not_split() {
+        // the apex at i = 11: 6 A-scans (12 points) beyond its band on the right; at 12, 5
+        let z = |i: usize| 10.0 + 10.0 * (i as f64 - 11.0).abs();
+        assert_eq!(split_at_apex(rows(z), &G).len(), 2);
+        let z = |i: usize| 10.0 + 10.0 * (i as f64 - 12.0).abs();
+        assert_eq!(split_at_apex(rows(z), &G).len(), 1);
+    }
+
+    #[test]
+    fn ends_leaving_counts_each_end_within_two_pixels_that_touches_the_edge() {
+        let line = |edges: &[usize]| -> Vec<Point> {
+            (2..16).map(|i| point(i, 8, 100.0, edges.contains(&i))).collect()
+        };
+        assert_eq!(ends_leaving(&line(&[]), &G), 0);
+        assert_eq!(ends_leaving(&line(&[2]), &G), 1);
+        assert_eq!(ends_leaving(&line(&[15]), &G), 1);
+        // two pixels (20 um) from either end still counts; three does not
+        assert_eq!(ends_leaving(&line(&[4, 13]), &G), 2);
+        assert_eq!(ends_leaving(&line(&[5, 12]), &G), 0);
+        // along y, and along a diagonal
+        let col: Vec<Point> = (2..16).map(|j| point(8, j, 100.0, j == 15)).collect();
+        assert_eq!(ends_leaving(&col, &G), 1);
+        let diag: Vec<Point> = (2..16).map(|k| point(k, k, 100.0, k == 2)).collect();
+        assert_eq!(ends_leaving(&diag, &G), 1);
+    }
+}
