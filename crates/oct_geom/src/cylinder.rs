@@ -403,3 +403,162 @@ fn coverage_deg(angles: &mut [f64]) -> f64 {
     }
     (std::f64::consts::TAU - gap).to_degrees()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Points on a cylinder along `axis` through `c`, radius `r` times (1 + `wobble`) and
+    /// (1 - `wobble`) alternately, on a grid of `n_phi` angles over `arc_deg` (centred on the
+    /// frame's second vector) by 10 positions along 200 units.
+    fn arc(c: [f64; 3], axis: [f64; 3], r: f64, arc_deg: f64, n_phi: usize, wobble: f64) -> Vec<[f64; 3]> {
+        let a = Vector3::from(axis).normalize();
+        let (e1, e2) = frame(&a);
+        let mut out = Vec::new();
+        for k in 0..n_phi {
+            let phi = (arc_deg * (k as f64 / (n_phi - 1) as f64 - 0.5)).to_radians();
+            for m in 0..10 {
+                let sign = if (k + m) % 2 == 0 { 1.0 } else { -1.0 };
+                let rr = r * (1.0 + sign * wobble);
+                let p = Vector3::from(c) + a * (20.0 * m as f64 - 90.0) + (e1 * phi.sin() + e2 * phi.cos()) * rr;
+                out.push(p.into());
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn a_partial_arc_gives_its_radius_residual_scale_and_coverage() {
+        // 61 angles over 120 deg, residuals +-0.05 (0.1 % of 50)
+        let pts = arc([5.0, -3.0, 7.0], [0.0, 0.0, 1.0], 50.0, 120.0, 61, 0.001);
+        let c = fit_cylinder(&pts, &FitOptions::default()).unwrap();
+        assert!((c.radius - 50.0).abs() < 1e-6, "{c:?}");
+        assert!((c.rms - 0.05).abs() < 1e-6, "{}", c.rms);
+        // the scale of the last step but one (achieved 1.4e-5 off)
+        assert!((c.scale - 1.4826 * 0.05).abs() < 5e-5, "{}", c.scale);
+        // the angles about the fitted axis point (achieved 3.4e-4 deg off)
+        assert!((c.arc_deg - 120.0).abs() < 1e-3, "{}", c.arc_deg);
+        assert!(c.inliers.iter().all(|&b| b));
+        // achieved 1.9e-6
+        assert!((c.axis - Vector3::z()).norm() < 1e-5, "{}", c.axis);
+        // the axis point nearest the centroid (achieved 1.9e-6 off)
+        assert!((c.point - Vector3::new(5.0, -3.0, 7.0)).norm() < 1e-5, "{}", c.point);
+    }
+
+    #[test]
+    fn the_axis_points_with_its_largest_component_positive() {
+        for axis in [[-1.0, 0.2, 0.1], [0.1, -0.3, -1.0], [0.2, -1.0, 0.3]] {
+            let pts = arc([0.0; 3], axis, 40.0, 150.0, 31, 0.0);
+            let c = fit_cylinder(&pts, &FitOptions::default()).unwrap();
+            let a = Vector3::from(axis).normalize();
+            let big = c.axis.iamax();
+            assert!(c.axis[big] > 0.0 && (c.axis.dot(&a).abs() - 1.0).abs() < 1e-9, "{}", c.axis);
+            assert!((c.radius - 40.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn far_points_are_outliers_and_leave_the_fit_alone() {
+        let mut pts = arc([0.0; 3], [0.0, 1.0, 0.0], 50.0, 140.0, 41, 0.001);
+        let n = pts.len();
+        // 20 points 30 units outside the surface
+        pts.extend(arc([0.0; 3], [0.0, 1.0, 0.0], 80.0, 100.0, 2, 0.0));
+        let c = fit_cylinder(&pts, &FitOptions::default()).unwrap();
+        assert!((c.radius - 50.0).abs() < 1e-6, "{}", c.radius);
+        assert!(c.inliers[..n].iter().all(|&b| b) && c.inliers[n..].iter().all(|&b| !b));
+        assert!((c.rms - 0.05).abs() < 1e-6, "{}", c.rms);
+    }
+
+    #[test]
+    fn a_radius_prior_pulls_the_radius_as_its_sigma_shrinks() {
+        let pts = arc([0.0; 3], [1.0, 0.0, 0.0], 50.0, 120.0, 61, 0.001);
+        let fit = |prior| {
+            fit_cylinder(
+                &pts,
+                &FitOptions {
+                    radius_prior: Some(prior),
+                    axis_hint: None,
+                },
+            )
+            .unwrap()
+            .radius
+        };
+        // sigma 0 holds the radius
+        assert_eq!(fit((55.0, 0.0)), 55.0);
+        // a wide prior leaves it; narrower ones pull it towards 55
+        let wide = fit((55.0, 1e3));
+        let (mid, narrow) = (fit((55.0, 0.01)), fit((55.0, 0.001)));
+        assert!((wide - 50.0).abs() < 1e-4, "{wide}");
+        assert!(50.01 < mid && mid < narrow && narrow < 55.0, "{mid} {narrow}");
+        let below = fit((45.0, 0.01));
+        assert!(45.0 < below && below < 49.99, "{below}");
+    }
+
+    #[test]
+    fn an_arc_flatter_than_20_radii_per_extent_is_degenerate() {
+        // a held radius of 1000 over the half-angle where the radius is 19 or 21 times the arc's
+        // extent across the axis (2 R sin(theta), nearly)
+        let flat = |ratio: f64| {
+            let half = (1.0f64 / (2.0 * ratio)).asin().to_degrees();
+            let pts = arc([0.0; 3], [0.0, 0.0, 1.0], 1000.0, 2.0 * half, 41, 0.0);
+            fit_cylinder(
+                &pts,
+                &FitOptions {
+                    radius_prior: Some((1000.0, 0.0)),
+                    axis_hint: None,
+                },
+            )
+        };
+        assert!(flat(19.0).is_ok());
+        let err = flat(21.0).unwrap_err();
+        assert!(matches!(err, OctError::Degenerate { .. }) && err.to_string().contains("too flat"), "{err}");
+    }
+
+    #[test]
+    fn a_fit_needs_six_finite_points() {
+        let pts = arc([0.0; 3], [0.0, 0.0, 1.0], 50.0, 180.0, 3, 0.0);
+        let err = fit_cylinder(&pts[..5], &FitOptions::default()).unwrap_err();
+        assert!(matches!(err, OctError::Shape { name: "points", .. }), "{err}");
+        assert!(err.to_string().contains("at least 6 points"), "{err}");
+        let mut bad = pts.clone();
+        bad[3][1] = f64::INFINITY;
+        let err = fit_cylinder(&bad, &FitOptions::default()).unwrap_err();
+        assert!(err.to_string().contains("point 3 is not finite"), "{err}");
+    }
+
+    #[test]
+    fn coverage_is_360_minus_the_largest_gap_across_the_wrap() {
+        assert_eq!(coverage_deg(&mut []), 0.0);
+        assert_eq!(coverage_deg(&mut [1.0]), 0.0);
+        let q = std::f64::consts::FRAC_PI_2;
+        assert!((coverage_deg(&mut [q, 0.0]) - 90.0).abs() < 1e-12);
+        assert!((coverage_deg(&mut [0.0, q, -q]) - 180.0).abs() < 1e-12);
+        // across +-pi: the two points are 0.283 rad apart the short way
+        let c = coverage_deg(&mut [3.0, -3.0]);
+        assert!((c - (std::f64::consts::TAU - 6.0).to_degrees()).abs() < 1e-12, "{c}");
+    }
+
+    #[test]
+    fn the_frame_completes_any_axis_right_handed() {
+        for a in [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(0.89, 0.3, -0.2).normalize(), Vector3::new(-0.95, 0.1, 0.3).normalize()] {
+            let (e1, e2) = frame(&a);
+            assert!((e1.norm() - 1.0).abs() < 1e-12 && (e2.norm() - 1.0).abs() < 1e-12);
+            assert!(e1.dot(&a).abs() < 1e-12 && e2.dot(&a).abs() < 1e-12 && e1.dot(&e2).abs() < 1e-12);
+            assert!((e1.cross(&e2) - a).norm() < 1e-12, "{a}");
+        }
+    }
+
+    #[test]
+    fn the_median_of_absolute_values_takes_the_upper_middle() {
+        assert_eq!(median_abs(&mut []), 0.0);
+        assert_eq!(median_abs(&mut [-3.0, 1.0, 2.0]), 2.0);
+        assert_eq!(median_abs(&mut [4.0, -1.0, -3.0, 2.0]), 3.0);
+        let s = State {
+            c: Vector3::new(1.0, 0.0, 0.0),
+            a: Vector3::z(),
+            r: 2.0,
+        };
+        assert!((residual(&Vector3::new(1.0, 3.0, 9.0), &s) - 1.0).abs() < 1e-12);
+        assert!((residual(&Vector3::new(2.0, 0.0, -4.0), &s) + 1.0).abs() < 1e-12);
+    }
+}

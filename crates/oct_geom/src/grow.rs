@@ -121,3 +121,121 @@ pub fn absorb(
     }
     joined
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::find_tool;
+    use crate::segment::{Echo, MAX_CANDIDATES};
+
+    const G: Grid = Grid {
+        nx: 20,
+        ny: 20,
+        dxy: [10.0, 10.0],
+        depth_um: [6.0, 2500.0],
+        jump_um: 40.0,
+    };
+
+    fn put(c: &mut [Candidates], i: usize, j: usize, z: f64) {
+        let slot = c[i * G.ny + j].iter_mut().find(|e| e.is_none()).unwrap();
+        *slot = Some(Echo {
+            z_um: z,
+            peak: 10.0,
+            shadow: true,
+        });
+    }
+
+    /// A wide cylinder along x whose top, seen from above, lies at depth 100 under y = 100.
+    fn cylinder() -> Cylinder {
+        Cylinder {
+            point: Vector3::new(0.0, 100.0, 1100.0),
+            axis: Vector3::x(),
+            radius: 1000.0,
+            rms: 0.0,
+            scale: 0.5,
+            inliers: Vec::new(),
+            arc_deg: 10.0,
+        }
+    }
+
+    /// The depth of the cylinder's top under y.
+    fn top(j: usize) -> f64 {
+        let y = j as f64 * 10.0 - 100.0;
+        1100.0 - (1000.0f64 * 1000.0 - y * y).sqrt()
+    }
+
+    /// The tool's body (i = 0..=5, j = 9, 10) plus `pieces`, grown along the cylinder.
+    fn grow(pieces: &[(usize, usize, f64)]) -> (usize, Vec<(usize, usize)>) {
+        let mut c = vec![[None; MAX_CANDIDATES]; G.nx * G.ny];
+        for i in 0..=5 {
+            for j in [9, 10] {
+                put(&mut c, i, j, top(j));
+            }
+        }
+        for &(i, j, z) in pieces {
+            put(&mut c, i, j, z);
+        }
+        let (body, mut labels) = find_tool(&c, &G).unwrap();
+        let mut members = body.members.clone();
+        let cyl = cylinder();
+        let surface = Surface {
+            cyl: &cyl,
+            up: -Vector3::z(),
+            tol_um: 2.0,
+        };
+        let n = absorb(&c, &mut labels, &mut members, body.root, &surface, &G);
+        assert_eq!(members.len(), 12 + n);
+        (n, members)
+    }
+
+    fn on_top(is: std::ops::RangeInclusive<usize>, js: &[usize]) -> Vec<(usize, usize, f64)> {
+        is.flat_map(|i| js.iter().map(move |&j| (i, j, top(j)))).collect()
+    }
+
+    #[test]
+    fn a_piece_on_the_visible_surface_within_ten_pixels_joins() {
+        // the tool ends at x = 50; a piece from x = 80 to 90 joins, then one at x = 190 (ten
+        // pixels past the grown end) in a second round
+        let mut pieces = on_top(8..=9, &[9, 10]);
+        pieces.extend(on_top(19..=19, &[9, 10, 11]));
+        let (n, members) = grow(&pieces);
+        assert_eq!(n, 7);
+        assert!(members.contains(&(19 * G.ny + 11, 0)));
+        // the far piece alone is beyond reach
+        assert_eq!(grow(&on_top(16..=19, &[9, 10])).0, 0);
+        assert_eq!(grow(&on_top(15..=19, &[9, 10])).0, 10);
+    }
+
+    #[test]
+    fn a_piece_off_the_surface_or_on_its_far_side_stays_out() {
+        // 2 um off (the tolerance) joins, 2.5 um does not
+        let at = |dz: f64| on_top(8..=9, &[9, 10]).into_iter().map(|(i, j, z)| (i, j, z + dz)).collect::<Vec<_>>();
+        assert_eq!(grow(&at(2.0)).0, 4);
+        assert_eq!(grow(&at(-2.0)).0, 4);
+        assert_eq!(grow(&at(2.5)).0, 0);
+        // the underside, 2 R deeper: on the surface, but not the side the beam sees
+        assert_eq!(grow(&at(2000.0)).0, 0);
+    }
+
+    #[test]
+    fn a_piece_needs_three_fitting_echoes_and_70_percent_of_its_own() {
+        assert_eq!(grow(&on_top(8..=8, &[9, 10])).0, 0);
+        assert_eq!(grow(&on_top(8..=8, &[9, 10, 11])).0, 3);
+        // 7 of 10 fit: joins (the misfits, 30 um deeper, stay out); 6 of 9 do not
+        let mut p = on_top(8..=8, &[5, 6, 7, 8, 9, 10, 11]);
+        p.extend([12, 13, 14].map(|j| (8, j, top(j) + 30.0)));
+        assert_eq!(grow(&p).0, 7);
+        p.remove(0);
+        assert_eq!(grow(&p).0, 0);
+    }
+
+    #[test]
+    fn one_echo_joins_per_ascan_the_shallowest() {
+        // two echoes in each A-scan of the piece, both within the tolerance
+        let mut p = on_top(8..=9, &[9, 10]);
+        p.extend(on_top(8..=9, &[9, 10]).into_iter().map(|(i, j, z)| (i, j, z - 1.5)));
+        let (n, members) = grow(&p);
+        assert_eq!(n, 4);
+        assert!(members[12..].iter().all(|&(_, s)| s == 1), "{members:?}");
+    }
+}

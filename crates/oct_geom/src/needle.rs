@@ -279,3 +279,178 @@ impl NeedleMesh {
         (aabb.mins.z, aabb.maxs.z)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The polygon's radius error at 256 facets (7.5e-5 r), with margin.
+    const FACETS: f64 = 1e-4;
+
+    fn along_x(radius: f64) -> Needle {
+        Needle::cylinder([500.0, 0.0, 300.0], [2.0, 0.0, 0.0], radius, 400.0)
+    }
+
+    fn down(m: &NeedleMesh, x: f64, y: f64) -> Option<Hit> {
+        m.first_hit([x, y, 0.0], [0.0, 0.0, 1.0], 1e4)
+    }
+
+    #[test]
+    fn a_plain_needle_is_a_tube_up_to_its_square_tip() {
+        let r = 50.0;
+        let m = along_x(r).mesh().unwrap();
+        for y in [0.0, 20.0, -35.0] {
+            let h = down(&m, 300.0, y).unwrap();
+            let top = 300.0 - (r * r - y * y).sqrt();
+            assert!((h.t_um - top).abs() < FACETS * r * 2.0, "y {y}: {}", h.t_um);
+            let cos = (r * r - y * y).sqrt() / r;
+            // a facet's normal is off the radius by half a facet at most (0.7 deg)
+            assert!((h.cos_incidence - cos).abs() < 0.015, "y {y}: {}", h.cos_incidence);
+            assert_eq!(h.part, Part::Cannula);
+        }
+        // past the tip, past the back, beside it: nothing
+        assert!(down(&m, 500.5, 0.0).is_none() && down(&m, 99.5, 0.0).is_none());
+        assert!(down(&m, 300.0, 50.5).is_none());
+        assert!(down(&m, 499.5, 0.0).is_some() && down(&m, 100.5, 0.0).is_some());
+        // out of reach
+        assert!(m.first_hit([300.0, 0.0, 0.0], [0.0, 0.0, 1.0], 249.0).is_none());
+        // along the axis onto the tip face, square on
+        let h = m.first_hit([900.0, 10.0, 305.0], [-1.0, 0.0, 0.0], 1e4).unwrap();
+        assert!((h.t_um - 400.0).abs() < 1e-9 && (h.cos_incidence - 1.0).abs() < 1e-9);
+        assert_eq!(h.part, Part::Cannula);
+        // the back cap closes the tube (counted with the shaft)
+        let h = m.first_hit([-900.0, 10.0, 305.0], [1.0, 0.0, 0.0], 1e4).unwrap();
+        assert!((h.t_um - 1000.0).abs() < 1e-9 && h.part == Part::Shaft);
+    }
+
+    #[test]
+    fn the_bounds_hold_the_tube() {
+        let m = along_x(50.0).mesh().unwrap();
+        let (lo, hi) = m.lateral_bounds();
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        assert!(close(lo[0], 100.0) && close(hi[0], 500.0), "{lo:?} {hi:?}");
+        assert!(close(lo[1], -50.0) && close(hi[1], 50.0), "{lo:?} {hi:?}");
+        let (z0, z1) = m.depth_bounds();
+        assert!(close(z0, 250.0) && close(z1, 350.0), "{z0} {z1}");
+        // a needle standing upright, tip down: its lateral extent is its cross-section
+        let up = Needle::cylinder([10.0, 20.0, 900.0], [0.0, 0.0, 1.0], 30.0, 500.0);
+        let m = up.mesh().unwrap();
+        let (lo, hi) = m.lateral_bounds();
+        assert!(close(lo[0], -20.0) && close(hi[0], 40.0) && close(lo[1], -10.0) && close(hi[1], 50.0), "{lo:?} {hi:?}");
+        let (z0, z1) = m.depth_bounds();
+        assert!(close(z0, 400.0) && close(z1, 900.0));
+        // a ray down it meets the back cap first
+        let h = down(&m, 12.0, 23.0).unwrap();
+        assert!((h.t_um - 400.0).abs() < 1e-9, "{}", h.t_um);
+    }
+
+    #[test]
+    fn a_bevel_on_top_shows_the_point_and_one_beneath_hides_it() {
+        // 45 deg: the face falls back 2 r from rim to rim
+        let r = 50.0;
+        let bevel = |roll: f64| Needle {
+            bevel_deg: 45.0,
+            bevel_roll_deg: roll,
+            ..along_x(r)
+        };
+        // half a radius behind the tip, on the centre line
+        let x = 500.0 - 0.5 * r;
+        let m = bevel(0.0).mesh().unwrap();
+        let h = down(&m, x, 0.0).unwrap();
+        assert!((h.t_um - (300.0 - r)).abs() < 1e-6, "{}", h.t_um);
+        assert_eq!(h.part, Part::Cannula);
+        // from beneath the ray enters through the face, half a radius above the axis
+        let h = m.first_hit([x, 0.0, 1000.0], [0.0, 0.0, -1.0], 1e4).unwrap();
+        assert!((h.t_um - (700.0 + 0.5 * r)).abs() < 1e-6, "{}", h.t_um);
+        // incidence on the 45 deg face
+        assert!((h.cos_incidence - 0.5f64.sqrt()).abs() < 1e-6, "{}", h.cos_incidence);
+        // bevel down: from above, the face half a radius below the axis
+        let m = bevel(180.0).mesh().unwrap();
+        let h = down(&m, x, 0.0).unwrap();
+        assert!((h.t_um - (300.0 + 0.5 * r)).abs() < 1e-6, "{}", h.t_um);
+        // rolled 90 deg: the point on the +y side (axis x cross up); above the centre line
+        // the face is a radius behind the tip, half a radius towards +y it is half as far
+        let m = bevel(90.0).mesh().unwrap();
+        assert!(down(&m, 500.0 - 0.9 * r, 0.0).is_none());
+        let h = down(&m, 500.0 - 1.1 * r, 0.0).unwrap();
+        assert!((h.t_um - (300.0 - r)).abs() < 1e-6, "{}", h.t_um);
+        assert!(down(&m, 500.0 - 0.4 * r, 0.5 * r).is_none());
+        assert!(down(&m, 500.0 - 0.6 * r, 0.5 * r).is_some());
+        assert!(down(&m, 500.0 - 0.9 * r, -0.5 * r).is_none());
+    }
+
+    #[test]
+    fn a_shaft_carries_the_cannula_behind_its_free_length() {
+        let n = Needle {
+            shaft_radius_um: 250.0,
+            free_length_um: 150.0,
+            ..along_x(50.0)
+        };
+        assert!(n.has_shaft());
+        let m = n.mesh().unwrap();
+        let h = down(&m, 400.0, 0.0).unwrap();
+        assert!((h.t_um - 250.0).abs() < 0.01 && h.part == Part::Cannula, "{h:?}");
+        let h = down(&m, 300.0, 0.0).unwrap();
+        assert!((h.t_um - 50.0).abs() < 0.05 && h.part == Part::Shaft, "{h:?}");
+        // beside the cannula, above the shoulder: the shaft's top
+        let h = down(&m, 340.0, 100.0).unwrap();
+        assert!((h.t_um - (300.0 - (250.0f64.powi(2) - 1e4).sqrt())).abs() < 0.05, "{h:?}");
+        assert!(down(&m, 360.0, 100.0).is_none());
+        let (lo, hi) = m.lateral_bounds();
+        assert!((lo[1] + 250.0).abs() < 1e-9 && (hi[1] - 250.0).abs() < 1e-9);
+        // the shoulder, seen along the axis from the tip's side, 150 um behind the tip
+        let h = m.first_hit([900.0, 150.0, 303.0], [-1.0, 0.0, 0.0], 1e4).unwrap();
+        assert!((h.t_um - 550.0).abs() < 1e-6 && h.part == Part::Shaft, "{h:?}");
+        // no shaft: not wider than the cannula, or not shorter than the tool
+        for (sr, free) in [(50.0, 150.0), (250.0, 400.0)] {
+            let n = Needle {
+                shaft_radius_um: sr,
+                free_length_um: free,
+                ..along_x(50.0)
+            };
+            assert!(!n.has_shaft());
+            assert_eq!(down(&n.mesh().unwrap(), 300.0, 0.0).unwrap().part, Part::Cannula);
+        }
+    }
+
+    fn refused(n: Needle, name: &str) {
+        match n.mesh() {
+            Err(OctError::Value { name: got, .. }) => assert_eq!(got, name),
+            Err(e) => panic!("{e}"),
+            Ok(_) => panic!("{name}: accepted"),
+        }
+    }
+
+    #[test]
+    fn each_bad_parameter_is_refused_by_name() {
+        let n = along_x(50.0);
+        for axis in [[0.0; 3], [f64::NAN, 0.0, 1.0], [1e-13, 0.0, 0.0], [f64::INFINITY, 0.0, 0.0]] {
+            refused(Needle { axis, ..n.clone() }, "axis");
+        }
+        refused(Needle { tip_um: [0.0, f64::NAN, 0.0], ..n.clone() }, "tip_um");
+        for radius_um in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+            refused(Needle { radius_um, ..n.clone() }, "radius_um");
+        }
+        for bevel_deg in [0.0, -10.0, 90.001, f64::NAN] {
+            refused(Needle { bevel_deg, ..n.clone() }, "bevel_deg");
+        }
+        assert!(Needle { bevel_deg: 30.0, ..n.clone() }.mesh().is_ok());
+        for shaft_length_um in [0.0, f64::INFINITY] {
+            refused(Needle { shaft_length_um, ..n.clone() }, "shaft_length_um");
+        }
+        refused(Needle { bevel_roll_deg: f64::NAN, ..n.clone() }, "shaft_length_um");
+        refused(Needle { shaft_radius_um: -1.0, ..n.clone() }, "shaft_radius_um");
+        refused(Needle { shaft_radius_um: f64::NAN, ..n.clone() }, "shaft_radius_um");
+        refused(Needle { free_length_um: 0.0, ..n.clone() }, "shaft_radius_um");
+        refused(Needle { free_length_um: f64::INFINITY, ..n.clone() }, "shaft_radius_um");
+        // with a shaft, the free length must pass the bevel's face (2 r cot 45 = 100 um)
+        let shafted = |free: f64| Needle {
+            bevel_deg: 45.0,
+            shaft_radius_um: 250.0,
+            free_length_um: free,
+            ..n.clone()
+        };
+        refused(shafted(100.0), "free_length_um");
+        assert!(shafted(100.5).mesh().is_ok());
+    }
+}

@@ -345,6 +345,26 @@ mod tests {
         assert!(close(s.floor, floor, 1e-6), "{s:?}");
         assert!(close(s.spread, 0.02 * (10.0 - floor), 1e-6), "{s:?}");
         assert_eq!((s.min, s.max, s.q25), (0.0, 10.0, 0.0));
+        // the same a million up: the same spread (the floor rounds to 1e6 in f32)
+        let up: Vec<f32> = v.iter().map(|x| x + 1e6).collect();
+        let s = stats_of(&up);
+        assert!(close(s.floor, 1e6, 0.07) && close(s.spread, 0.2, 2e-3), "{s:?}");
+    }
+
+    #[test]
+    fn the_statistics_move_and_scale_with_the_samples() {
+        let base = stats_of(&triangle(20000));
+        // offset by 50: every level by 50, the spread the same (to a bin: 2 / 1024)
+        let moved: Vec<f32> = triangle(20000).iter().map(|x| x + 50.0).collect();
+        let s = stats_of(&moved);
+        assert!(close(s.floor, f64::from(base.floor) + 50.0, 1e-4), "{s:?}");
+        assert!(close(s.q25, f64::from(base.q25) + 50.0, 1e-4), "{s:?}");
+        assert!(close(s.spread, f64::from(base.spread), 1e-4), "{s:?}");
+        // scaled to a range of 1e-3: every figure scaled
+        let small: Vec<f32> = triangle(20000).iter().map(|x| x * 5e-4).collect();
+        let s = stats_of(&small);
+        assert!(close(s.floor, f64::from(base.floor) * 5e-4, 1e-9), "{s:?}");
+        assert!(close(s.spread, f64::from(base.spread) * 5e-4, 1e-9), "{s:?}");
     }
 
     #[test]
@@ -366,12 +386,17 @@ mod tests {
         assert_eq!(s.threshold, f32::INFINITY);
     }
 
-    /// `n` A-scans of `nz` rows; row k of A-scan a at `level(k)`, one A-scan in three raised
-    /// by 100 (the median ignores it).
+    /// `n` A-scans of `nz` rows; row k of A-scan a at `level(k)`, raised by 100 where
+    /// `a + k` is a multiple of 3 and lowered by 100 in A-scan 1 on odd rows (the median, not
+    /// the first A-scan nor the smallest, gives the level).
     fn rows_sample(n: usize, nz: usize, level: impl Fn(usize) -> f32) -> Vec<f32> {
         (0..n)
             .flat_map(|a| (0..nz).map(move |k| (a, k)))
-            .map(|(a, k)| level(k) + if a % 3 == 0 { 100.0 } else { 0.0 })
+            .map(|(a, k)| {
+                let up = if (a + k) % 3 == 0 { 100.0 } else { 0.0 };
+                let down = if a == 1 && k % 2 == 1 { 100.0 } else { 0.0 };
+                level(k) + up - down
+            })
             .collect()
     }
 

@@ -367,7 +367,7 @@ fn tip_end(s: &[SurfaceSample], pixel: f64, drop: f64) -> f64 {
     // spread, the amplitude integrated over a window from s0 to the far end, relative to the
     // level behind (capped at twice it), is the distance from s0 to the edge. It averages the
     // speckle of every slice where a threshold crossing would rest on one or two.
-    let per_unit = std::f64::consts::LN_10 / 20.0 * (drop / EDGE_DROP_DB);
+    let per_unit = std::f64::consts::LN_10 / 20.0 * (EDGE_DROP_DB / drop);
     let plateau = level + drop;
     let k = skip + 2;
     let area: f64 = slices[..k]
@@ -375,4 +375,157 @@ fn tip_end(s: &[SurfaceSample], pixel: f64, drop: f64) -> f64 {
         .map(|v| v.map_or(0.0, |(_, p)| ((p - plateau) * per_unit).exp().min(2.0)))
         .sum();
     s_far - k as f64 * pixel + area * pixel
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Samples at positions 0..=n-1 (unit steps), depth `z(t)`, peak `pk(t)`, at the boundary
+    /// where `edge(t)`.
+    fn samples(
+        n: usize,
+        z: impl Fn(f64) -> f64,
+        pk: impl Fn(f64) -> f32,
+        edge: impl Fn(f64) -> bool,
+    ) -> Vec<SurfaceSample> {
+        (0..n)
+            .map(|k| {
+                let t = k as f64;
+                (t, edge(t), z(t), pk(t))
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_tip_is_the_end_away_from_the_boundary() {
+        let ax = Vector3::new(0.6, 0.0, 0.8);
+        // the shaft (low end) leaves: the axis stands
+        let mut s = samples(50, |_| 100.0, |_| 1.0, |t| t == 3.0);
+        let before = s.clone();
+        assert_eq!(orient(&mut s, ax, 3.0), (ax, true));
+        assert_eq!(s, before);
+        // just past the band: no end touches; equal depths keep the high end
+        let mut s = samples(50, |_| 100.0, |_| 1.0, |t| t == 4.0);
+        assert_eq!(orient(&mut s, ax, 3.0), (ax, false));
+        // the high end leaves: the axis flips and the samples run the other way, still sorted
+        let mut s = samples(50, |_| 100.0, |_| 1.0, |t| t == 46.0);
+        assert_eq!(orient(&mut s, ax, 3.0), (-ax, true));
+        assert_eq!((s[0].0, s[49].0, s[0].1, s[3].1), (-49.0, 0.0, false, true));
+        assert!(s.windows(2).all(|w| w[0].0 < w[1].0));
+    }
+
+    #[test]
+    fn with_both_ends_or_neither_at_the_boundary_the_deeper_end_is_the_tip() {
+        let ax = Vector3::x();
+        for edge in [false, true] {
+            // deeper towards the high end
+            let mut s = samples(40, |t| 100.0 + t, |_| 1.0, |_| edge);
+            assert_eq!(orient(&mut s, ax, 2.0), (ax, false));
+            // deeper towards the low end (only the band's samples count: the middle is
+            // deeper still)
+            let mut s = samples(40, |t| if (10.0..30.0).contains(&t) { 900.0 } else { 200.0 - t }, |_| 1.0, |_| edge);
+            assert_eq!(orient(&mut s, ax, 2.0), (-ax, false));
+        }
+    }
+
+    #[test]
+    fn a_sharp_edge_ends_at_the_farthest_supported_point() {
+        // 0..=300 every unit, and two strays beyond; pixel 10: the strays lack 3 points within
+        // two pixels behind them
+        let mut s = samples(301, |_| 0.0, |_| 30.0, |_| false);
+        s.push((330.0, false, 0.0, 30.0));
+        s.push((345.0, false, 0.0, 30.0));
+        assert_eq!(tip_end(&s, 10.0, 6.02), 300.0);
+        // three points within 20 of the last: the last is the far end
+        s.push((349.0, false, 0.0, 30.0));
+        assert_eq!(tip_end(&s, 10.0, 6.02), 349.0);
+        // too few slices behind the edge to compare with: the far end
+        let short = samples(50, |_| 0.0, |_| 30.0, |_| false);
+        assert_eq!(tip_end(&short, 10.0, 6.02), 49.0);
+    }
+
+    #[test]
+    fn a_blurred_edge_sits_where_the_amplitude_integrates_to_the_level_behind() {
+        // 30 dB behind the edge at 265, -30 dB beyond it; pixel 10, 1 unit per dB: slices 0..2
+        // (beyond 270) are dark, 3..5 bright, the window 6 slices from the far end 300
+        let s = samples(301, |_| 0.0, |t| if t < 265.0 { 30.0 } else { -30.0 }, |_| false);
+        let expect = 300.0 - 60.0 + 10.0 * (3.0 + 3.0 * 10f64.powf(-60.0 / 20.0));
+        let got = tip_end(&s, 10.0, 6.02);
+        assert!((got - expect).abs() < 1e-9, "{got} vs {expect}");
+        // the same profile in units of 2 per dB: the same edge
+        let s2: Vec<SurfaceSample> = s.iter().map(|t| (t.0, t.1, t.2, 2.0 * t.3)).collect();
+        let got2 = tip_end(&s2, 10.0, 12.04);
+        assert!((got2 - expect).abs() < 1e-9, "{got2}");
+        // a far end faded by less than 2 drops (12.04) is sharp: the far end
+        let s = samples(301, |_| 0.0, |t| if t < 265.0 { 30.0 } else { 30.0 - 12.03 }, |_| false);
+        assert_eq!(tip_end(&s, 10.0, 6.02), 300.0);
+        let s = samples(301, |_| 0.0, |t| if t < 265.0 { 30.0 } else { 30.0 - 12.05 }, |_| false);
+        assert!(tip_end(&s, 10.0, 6.02) < 300.0);
+    }
+
+    #[test]
+    fn a_bright_slice_counts_twice_the_level_at_most() {
+        // slice 1 40 dB above the level behind: capped at 2 (slice 0 dark)
+        let s = samples(
+            301,
+            |_| 0.0,
+            |t| if t > 290.0 { -30.0 } else if t > 280.0 { 70.0 } else { 30.0 },
+            |_| false,
+        );
+        let expect = 300.0 - 60.0 + 10.0 * (10f64.powf(-3.0) + 2.0 + 4.0);
+        let got = tip_end(&s, 10.0, 6.02);
+        assert!((got - expect).abs() < 1e-9, "{got} vs {expect}");
+    }
+
+    #[test]
+    fn the_grid_leaves_out_dead_rows_and_the_jump_spans_three_pixels_and_two_samples() {
+        let v = vec![0.0f32; 4 * 5 * 20];
+        let view = VolumeView::c_order(&v, [4, 5, 20], [8.0, 10.0, 4.0]).unwrap();
+        let mut rows = vec![0.0f32; 20];
+        rows[..3].fill(9.0);
+        rows[18..].fill(9.0);
+        rows[10] = 9.0; // dead, but inside: part of the field
+        let g = field_grid(&view, &rows, 5.0);
+        assert_eq!((g.nx, g.ny, g.dxy), (4, 5, [8.0, 10.0]));
+        assert_eq!(g.depth_um, [4.5 * 4.0, (20.0 - 2.0 - 2.5) * 4.0]);
+        assert_eq!(g.jump_um, 30.0 + 8.0);
+        // at the dead level itself a row is alive
+        let g = field_grid(&view, &rows, 9.0);
+        assert_eq!(g.depth_um, [6.0, 70.0]);
+    }
+
+    #[test]
+    fn a_given_threshold_must_be_finite_and_a_flat_volume_has_no_tool() {
+        // noise 0..6 with a bright sample in every 97
+        let mut v: Vec<f32> = (0..16 * 16 * 16)
+            .map(|k| if k % 97 == 0 { 50.0 } else { (k % 7) as f32 })
+            .collect();
+        let view = VolumeView::c_order(&v, [16, 16, 16], [8.0, 8.0, 4.0]).unwrap();
+        for t in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let opts = TipOptions {
+                threshold: Some(t),
+                ..TipOptions::default()
+            };
+            let err = levels(&view, &opts).unwrap_err();
+            assert!(matches!(err, OctError::Value { name: "threshold", .. }), "{err}");
+        }
+        // a given threshold is used as it is, even above every sample
+        let opts = TipOptions {
+            threshold: Some(100.0),
+            ..TipOptions::default()
+        };
+        assert_eq!(levels(&view, &opts).unwrap().1, 100.0);
+        let (stats, t) = levels(&view, &TipOptions::default()).unwrap();
+        assert_eq!(t, stats.threshold);
+        // a constant volume: nothing rises above the floor
+        v.fill(3.0);
+        let view = VolumeView::c_order(&v, [16, 16, 16], [8.0, 8.0, 4.0]).unwrap();
+        let err = levels(&view, &TipOptions::default()).unwrap_err();
+        assert!(err.to_string().contains("the volume is flat"), "{err}");
+        // ... unless it holds an invalid sample
+        v[77] = f32::INFINITY;
+        let view = VolumeView::c_order(&v, [16, 16, 16], [8.0, 8.0, 4.0]).unwrap();
+        assert!(matches!(levels(&view, &TipOptions::default()), Err(OctError::Value { name: "volume", .. })));
+    }
 }

@@ -256,3 +256,157 @@ fn no_alias(shape: [usize; 3], strides: [usize; 3]) -> bool {
     }
     true
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const VOX: [f64; 3] = [8.0, 9.0, 4.0];
+
+    /// Sample (i, j, k) of a 3 x 4 x 5 volume: 100 i + 10 j + k.
+    fn value(i: usize, j: usize, k: usize) -> f32 {
+        (100 * i + 10 * j + k) as f32
+    }
+
+    /// The 3 x 4 x 5 volume laid out with `strides`, in a buffer of `len` samples (the rest
+    /// NaN).
+    fn laid_out(strides: [usize; 3], len: usize) -> Vec<f32> {
+        let mut v = vec![f32::NAN; len];
+        for i in 0..3 {
+            for j in 0..4 {
+                for k in 0..5 {
+                    v[i * strides[0] + j * strides[1] + k * strides[2]] = value(i, j, k);
+                }
+            }
+        }
+        v
+    }
+
+    fn column(i: usize, j: usize) -> Vec<f32> {
+        (0..5).map(|k| value(i, j, k)).collect()
+    }
+
+    #[test]
+    fn every_layout_reads_the_same_ascans() {
+        // C order, x fastest (Fortran), y fastest, and C order padded between A-scans
+        for strides in [[20, 5, 1], [1, 3, 12], [4, 1, 12], [28, 7, 1]] {
+            let len = 2 * strides[0] + 3 * strides[1] + 4 * strides[2] + 1;
+            let v = laid_out(strides, len);
+            let view = VolumeView::new(&v, [3, 4, 5], strides, VOX).unwrap();
+            assert_eq!((view.shape(), view.voxel_um(), view.n_ascans()), ([3, 4, 5], VOX, 12));
+            let mut scratch = Vec::new();
+            for i in 0..3 {
+                for j in 0..4 {
+                    assert_eq!(view.ascan(i, j, &mut scratch), &column(i, j)[..], "{strides:?} ({i}, {j})");
+                    match view.raw_ascan(i, j) {
+                        Some(Samples::F32(c)) => assert!(strides[2] == 1 && c == &column(i, j)[..]),
+                        None => assert_ne!(strides[2], 1),
+                        Some(_) => panic!("not f32"),
+                    }
+                }
+            }
+            assert_eq!(view.z_contiguous(), strides[2] == 1);
+            assert_eq!(view.fast_lateral_axis(), usize::from(strides[1] < strides[0]));
+            assert!(view.is_float() && view.all_finite() && !view.has_invalid(), "{strides:?}");
+        }
+    }
+
+    #[test]
+    fn a_tile_gathers_neighbours_along_the_fast_axis() {
+        // x fastest: the tile runs along x
+        let v = laid_out([1, 3, 12], 60);
+        let view = VolumeView::new(&v, [3, 4, 5], [1, 3, 12], VOX).unwrap();
+        let mut out = vec![7.0; 3];
+        view.gather_tile(1, 2, 2, &mut out);
+        assert_eq!(out, [column(1, 2), column(2, 2)].concat());
+        // C order: along y
+        let v = laid_out([20, 5, 1], 60);
+        let view = VolumeView::new(&v, [3, 4, 5], [20, 5, 1], VOX).unwrap();
+        view.gather_tile(2, 1, 3, &mut out);
+        assert_eq!(out, [column(2, 1), column(2, 2), column(2, 3)].concat());
+    }
+
+    #[test]
+    fn integer_samples_read_as_floats() {
+        let v8: Vec<u8> = (0..60).map(|x| x as u8).collect();
+        let v16: Vec<u16> = (0..60).map(|x| 1000 + x as u16).collect();
+        let mut scratch = Vec::new();
+        let a = VolumeView::c_order_of(Samples::U8(&v8), [3, 4, 5], VOX).unwrap();
+        assert_eq!(a.ascan(2, 1, &mut scratch), &[45.0, 46.0, 47.0, 48.0, 49.0]);
+        assert!(matches!(a.raw_ascan(2, 1), Some(Samples::U8(c)) if c == &v8[45..50]));
+        let b = VolumeView::c_order_of(Samples::U16(&v16), [3, 4, 5], VOX).unwrap();
+        assert_eq!(b.ascan(0, 3, &mut scratch), &[1015.0, 1016.0, 1017.0, 1018.0, 1019.0]);
+        assert!(matches!(b.raw_ascan(0, 3), Some(Samples::U16(c)) if c == &v16[15..20]));
+        // integers strided: gathered and converted
+        let c = VolumeView::of(Samples::U16(&v16), [3, 4, 5], [1, 3, 12], VOX).unwrap();
+        assert_eq!(c.ascan(1, 1, &mut scratch), &[1004.0, 1016.0, 1028.0, 1040.0, 1052.0]);
+        let mut out = Vec::new();
+        c.gather_tile(0, 0, 2, &mut out);
+        assert_eq!(&out[5..], &[1001.0, 1013.0, 1025.0, 1037.0, 1049.0]);
+        let d = VolumeView::of(Samples::U8(&v8), [3, 4, 5], [1, 3, 12], VOX).unwrap();
+        assert_eq!(d.ascan(1, 1, &mut scratch), &[4.0, 16.0, 28.0, 40.0, 52.0]);
+        for v in [a, b, c, d] {
+            assert!(!v.is_float() && v.all_finite() && !v.has_invalid());
+        }
+    }
+
+    #[test]
+    fn nan_and_plus_infinity_are_invalid_and_minus_infinity_is_not() {
+        for (bad, invalid) in [(f32::NAN, true), (f32::INFINITY, true), (f32::NEG_INFINITY, false)] {
+            // the buffer exactly the volume, and a padded buffer whose padding is NaN
+            for strides in [[20, 5, 1], [28, 7, 1]] {
+                let len = 2 * strides[0] + 3 * strides[1] + 5;
+                let mut v = laid_out(strides, len);
+                if len == 60 {
+                    assert!(!VolumeView::new(&v, [3, 4, 5], strides, VOX).unwrap().has_invalid());
+                }
+                v[strides[0] + 2 * strides[1] + 3] = bad;
+                let view = VolumeView::new(&v, [3, 4, 5], strides, VOX).unwrap();
+                assert_eq!(view.has_invalid(), invalid, "{bad} {strides:?}");
+                assert!(!view.all_finite(), "{bad} {strides:?}");
+            }
+        }
+        // the padding alone is never read
+        let v = laid_out([28, 7, 1], 2 * 28 + 3 * 7 + 5);
+        let view = VolumeView::new(&v, [3, 4, 5], [28, 7, 1], VOX).unwrap();
+        assert!(!view.has_invalid() && view.all_finite());
+    }
+
+    #[test]
+    fn a_view_needs_sizes_voxels_and_a_buffer_that_hold_its_shape() {
+        let v = vec![0.0f32; 60];
+        for shape in [[0, 4, 5], [3, 0, 5], [3, 4, 0]] {
+            let err = VolumeView::c_order(&v, shape, VOX).unwrap_err();
+            assert!(matches!(err, OctError::Shape { name: "volume", .. }), "{err}");
+        }
+        for vox in [[0.0, 9.0, 4.0], [8.0, f64::NAN, 4.0], [8.0, 9.0, f64::INFINITY], [8.0, 9.0, -4.0]] {
+            let err = VolumeView::c_order(&v, [3, 4, 5], vox).unwrap_err();
+            assert!(matches!(err, OctError::Value { name: "voxel_um", .. }), "{err}");
+        }
+        assert!(VolumeView::c_order(&v, [3, 4, 5], VOX).is_ok());
+        assert!(VolumeView::c_order(&v[..59], [3, 4, 5], VOX).is_err());
+        // strides whose last sample is the buffer's last, and one past it
+        assert!(VolumeView::new(&v, [3, 4, 5], [1, 3, 12], VOX).is_ok());
+        let err = VolumeView::new(&v, [3, 4, 5], [1, 3, 13], VOX).unwrap_err();
+        assert!(err.to_string().contains("60 samples"), "{err}");
+        // strides that overflow are refused, not wrapped
+        assert!(VolumeView::new(&v, [3, 4, 5], [usize::MAX, 3, 12], VOX).is_err());
+        assert!(VolumeView::new(&v, [3, 4, 5], [usize::MAX / 2, usize::MAX / 2, 1], VOX).is_err());
+    }
+
+    #[test]
+    fn axes_alias_when_a_stride_falls_short_of_the_faster_axes_extent() {
+        assert!(no_alias([3, 4, 5], [20, 5, 1]));
+        assert!(no_alias([3, 4, 5], [1, 3, 12]));
+        assert!(!no_alias([3, 4, 5], [20, 4, 1]));
+        assert!(!no_alias([3, 4, 5], [1, 3, 11]));
+        assert!(!no_alias([3, 4, 5], [5, 5, 1]));
+        // an axis of one sample may have any stride
+        assert!(no_alias([3, 1, 5], [5, 0, 1]));
+        assert!(no_alias([1, 4, 5], [0, 5, 1]));
+        // a single A-scan deep: z contiguous whatever its stride
+        let v = vec![1.0f32; 12];
+        let view = VolumeView::new(&v, [3, 4, 1], [4, 1, 7], VOX).unwrap();
+        assert!(view.z_contiguous() && view.fast_lateral_axis() == 1);
+    }
+}
