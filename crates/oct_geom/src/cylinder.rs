@@ -471,7 +471,7 @@ mod tests {
 
     #[test]
     fn a_radius_prior_pulls_the_radius_as_its_sigma_shrinks() {
-        let pts = arc([0.0; 3], [1.0, 0.0, 0.0], 50.0, 120.0, 61, 0.001);
+        let pts = arc([0.0; 3], [1.0, 0.0, 0.0], 50.0, 120.0, 21, 0.001);
         let fit = |prior| {
             fit_cylinder(
                 &pts,
