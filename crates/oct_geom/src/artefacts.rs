@@ -221,4 +221,203 @@ mod tests {
         let q = quantize_u8(&[-20.0, -10.0, 0.0, 50.0, 90.0], -10.0, 50.0);
         assert_eq!(q, vec![0, 0, 43, 255, 255]);
     }
+
+    #[test]
+    fn eight_bit_output_rounds_to_the_nearest_step_and_nan_is_zero() {
+        // 60 dB over 255 steps: 0.2353 dB a step
+        let step = 60.0 / 255.0;
+        let q = quantize_u8(
+            &[
+                -10.0 + 0.49 * step,
+                -10.0 + 0.51 * step,
+                20.0,
+                50.0 - 0.51 * step,
+                f32::NAN,
+            ],
+            -10.0,
+            50.0,
+        );
+        assert_eq!(q, vec![0, 1, 128, 254, 0]);
+        // another window: 10..20 dB
+        assert_eq!(quantize_u8(&[15.0, 12.0], 10.0, 20.0), vec![128, 51]);
+    }
+
+    #[test]
+    fn mirror_mirrors_about_the_zero_delay_itself() {
+        let a = Artefacts {
+            mirror_fraction: 0.5,
+            zero_delay_um: -50.0,
+            ..Artefacts::default()
+        };
+        // exactly at the zero delay: no image
+        assert_eq!(a.mirror_of(-50.0), None);
+        assert_eq!(a.mirror_of(-50.5), Some(-49.5));
+    }
+
+    #[test]
+    fn delay_falloff_and_saturated_rows_count_from_the_zero_delay() {
+        let a = Artefacts {
+            zero_delay_um: -200.0,
+            falloff_db_per_mm: 4.0,
+            saturated_um: 50.0,
+            full_scale_db: 60.0,
+            ..Artefacts::default()
+        };
+        assert_eq!(a.delay(300.0), 500.0);
+        // 500 um of delay at 4 dB/mm: 2 dB, an amplitude of 10^(-2/20)
+        assert!((a.falloff_amplitude(300.0) - 10f64.powf(-2.0 / 20.0)).abs() < 1e-15);
+        // above the zero delay: no fall-off
+        assert_eq!(a.falloff_amplitude(-300.0), 1.0);
+        assert_eq!(Artefacts::default().falloff_amplitude(5000.0), 1.0);
+        // the band [0, 50) um below the zero delay
+        assert!(a.saturated(-200.0) && a.saturated(-150.01));
+        assert!(!a.saturated(-150.0) && !a.saturated(-200.01));
+        assert!(!Artefacts::default().saturated(0.0));
+    }
+
+    #[test]
+    fn the_dc_line_is_the_point_spread_at_its_delay_and_none_beyond_six_sigmas() {
+        let a = Artefacts {
+            zero_delay_um: -100.0,
+            dc_db: 40.0,
+            dc_delay_um: 400.0,
+            ..Artefacts::default()
+        };
+        // the line at image depth 300: amplitude 10^(40/20) = 100
+        assert!((a.dc_amplitude(300.0, 5.0) - 100.0).abs() < 1e-12);
+        // 10 um off, field sigma 5: exp(-0.25 * 4)
+        assert!((a.dc_amplitude(290.0, 5.0) - 100.0 * (-1.0f64).exp()).abs() < 1e-12);
+        assert!((a.dc_amplitude(330.0, 5.0) - 100.0 * (-9.0f64).exp()).abs() < 1e-12);
+        assert_eq!(a.dc_amplitude(330.001, 5.0), 0.0);
+        assert_eq!(a.dc_amplitude(269.999, 5.0), 0.0);
+        assert_eq!(Artefacts::default().dc_amplitude(1000.0, 5.0), 0.0);
+    }
+
+    #[test]
+    fn motion_is_a_seeded_ar1_process_with_the_stated_spreads() {
+        let a = Artefacts {
+            jitter_um: 3.0,
+            lateral_jitter_um: 2.0,
+            jitter_correlation: 0.8,
+            ..Artefacts::default()
+        };
+        let m = a.motion(7, 4000);
+        assert_eq!(m, a.motion(7, 4000));
+        assert_ne!(m, a.motion(8, 4000));
+        // a shorter run is the start of a longer one
+        assert_eq!(a.motion(7, 10)[..], m[..10]);
+        for (d, sd) in [(0, 2.0), (1, 2.0), (2, 3.0)] {
+            let x: Vec<f64> = m.iter().map(|v| v[d]).collect();
+            let n = x.len() as f64;
+            let mean = x.iter().sum::<f64>() / n;
+            let var = x.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / n;
+            let lag1 = x
+                .windows(2)
+                .map(|w| (w[0] - mean) * (w[1] - mean))
+                .sum::<f64>()
+                / (n - 1.0)
+                / var;
+            // 4000 correlated draws (about 450 independent): the spread within 10 %, the
+            // correlation within 0.05
+            assert!(
+                (var.sqrt() / sd - 1.0).abs() < 0.1,
+                "axis {d}: sd {}",
+                var.sqrt()
+            );
+            assert!((lag1 - 0.8).abs() < 0.05, "axis {d}: lag-1 {lag1}");
+        }
+        // the axes draw apart, and none without a spread
+        assert!(m.iter().any(|v| v[0] != v[1]));
+        let still = Artefacts::default().motion(7, 5);
+        assert!(still.iter().all(|v| *v == [0.0; 3]));
+    }
+
+    #[test]
+    fn artefacts_out_of_range_are_refused() {
+        let ok = Artefacts {
+            zero_delay_um: 0.0,
+            full_scale_db: 55.0,
+            saturated_um: 10.0,
+            mirror_fraction: 1.0,
+            jitter_correlation: 0.0,
+            window_low_db: 54.9,
+            ..Artefacts::default()
+        };
+        assert_eq!(ok.check(), Ok(()));
+        assert_eq!(Artefacts::default().check(), Ok(()));
+        let bad = |a: Artefacts, why: &str| {
+            let e = a.check().unwrap_err();
+            assert!(e.contains(why), "{a:?}: {e}");
+        };
+        bad(
+            Artefacts {
+                dc_db: f64::NAN,
+                ..ok.clone()
+            },
+            "finite",
+        );
+        bad(
+            Artefacts {
+                window_low_db: f64::INFINITY,
+                ..ok.clone()
+            },
+            "finite",
+        );
+        bad(
+            Artefacts {
+                full_scale_db: f64::NAN,
+                ..ok.clone()
+            },
+            "finite",
+        );
+        bad(
+            Artefacts {
+                zero_delay_um: 0.001,
+                ..ok.clone()
+            },
+            "zero_delay_um",
+        );
+        for f in [
+            |a: &mut Artefacts| a.dc_db = -0.1,
+            |a: &mut Artefacts| a.saturated_um = -0.1,
+            |a: &mut Artefacts| a.streak_db = -0.1,
+            |a: &mut Artefacts| a.falloff_db_per_mm = -0.1,
+            |a: &mut Artefacts| a.jitter_um = -0.1,
+            |a: &mut Artefacts| a.lateral_jitter_um = -0.1,
+            |a: &mut Artefacts| a.mirror_fraction = 1.001,
+            |a: &mut Artefacts| a.mirror_fraction = -0.001,
+        ] {
+            let mut a = ok.clone();
+            f(&mut a);
+            bad(a, "must be >= 0");
+        }
+        bad(
+            Artefacts {
+                jitter_correlation: 1.0,
+                ..ok.clone()
+            },
+            "correlation",
+        );
+        bad(
+            Artefacts {
+                jitter_correlation: -0.01,
+                ..ok.clone()
+            },
+            "correlation",
+        );
+        bad(
+            Artefacts {
+                full_scale_db: f64::INFINITY,
+                ..ok.clone()
+            },
+            "saturated rows",
+        );
+        bad(
+            Artefacts {
+                window_low_db: 55.0,
+                ..ok.clone()
+            },
+            "window_low_db",
+        );
+    }
 }

@@ -174,4 +174,144 @@ mod tests {
         assert!((o[0] + t * d[0] - 500.0).abs() < 1e-9);
         assert!((d[0] / d[2] - 0.001).abs() < 1e-12);
     }
+
+    #[test]
+    fn lateral_taps_reach_three_field_sigmas_and_at_least_one_pitch() {
+        // field sigma sqrt(2) 22 / 2.3548 = 13.21 um: on a 10 um grid 3 sigma is 3.96 taps
+        let t = lateral_taps(22.0, 10.0);
+        assert_eq!(t.len(), 9);
+        let s = std::f64::consts::SQRT_2 * 22.0 * SIGMA_PER_FWHM / 10.0;
+        for (m, &w) in t.iter().enumerate() {
+            let ratio = f64::from(w / t[4]);
+            let want = (-0.5 * ((m as f64 - 4.0) / s).powi(2)).exp();
+            assert!((ratio - want).abs() < 1e-6, "tap {m}: {ratio} vs {want}");
+        }
+        // a spot far below the pitch: one tap each side
+        let t = lateral_taps(0.5, 100.0);
+        assert_eq!(t.len(), 3);
+        assert!((t.iter().sum::<f32>() - 1.0).abs() < 1e-6 && t[0] < 1e-6);
+        assert_eq!(lateral_taps(-1.0, 10.0), vec![1.0]);
+    }
+
+    #[test]
+    fn axial_taps_are_the_field_of_the_intensity_gaussian_over_4_5_sigmas() {
+        // sigma 2 um on a 1 um grid: 9 taps each side, exp(-m^2 / 16)
+        let g = axial_taps(2.0, 1.0);
+        assert_eq!(g.len(), 19);
+        for (m, &w) in g.iter().enumerate() {
+            let d = m as f64 - 9.0;
+            assert!(
+                (f64::from(w) - (-d * d / 16.0).exp()).abs() < 1e-7,
+                "tap {m}"
+            );
+        }
+        // the intensity |g|^2 at 1 sigma: exp(-1/2)
+        assert!((f64::from(g[11]).powi(2) - (-0.5f64).exp()).abs() < 1e-6);
+        assert_eq!(axial_taps(0.1, 10.0).len(), 3);
+        // energy: the sum of squares
+        assert!((energy(&[1.0, 2.0, -3.0]) - 14.0).abs() < 1e-12);
+        assert_eq!(energy(&[]), 0.0);
+    }
+
+    #[test]
+    fn convolve_line_sums_neighbours_with_zero_beyond_the_line() {
+        // three columns of two samples, taps (1, 10, 100) centred: dst[f] = src[f-1] + 10 src[f]
+        // + 100 src[f+1]
+        let src = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0];
+        let mut dst = [9.0f32; 6];
+        convolve_line(&src, &mut dst, 3, 2, &[1.0, 10.0, 100.0]);
+        assert_eq!(dst, [310.0, 420.0, 531.0, 642.0, 53.0, 64.0]);
+        // one tap: a copy
+        convolve_line(&src, &mut dst, 3, 2, &[1.0]);
+        assert_eq!(dst, src);
+    }
+
+    #[test]
+    fn a_fan_tilts_both_ways_and_pivots_at_the_focus() {
+        let f = Beam {
+            fan_per_mm: [0.002, -0.004],
+            ..Beam::default()
+        };
+        let c = [100.0, 200.0];
+        let (o, d) = f.ray(600.0, -300.0, c, 50.0, -950.0);
+        let (tx, ty) = (0.002 * 0.5, -0.004 * -0.5);
+        let n = (1.0f64 + tx * tx + ty * ty).sqrt();
+        for (got, want) in d.iter().zip([tx / n, ty / n, 1.0 / n]) {
+            assert!((got - want).abs() < 1e-15);
+        }
+        assert!(
+            (o[0] - (600.0 - tx * 1000.0)).abs() < 1e-9
+                && (o[1] - (-300.0 - ty * 1000.0)).abs() < 1e-9
+        );
+        assert_eq!(o[2], -950.0);
+        // on the scan centre the ray is vertical
+        let (o, d) = f.ray(100.0, 200.0, c, 50.0, -950.0);
+        assert_eq!((o, d), ([100.0, 200.0, -950.0], [0.0, 0.0, 1.0]));
+    }
+
+    #[test]
+    fn a_beam_outside_its_ranges_is_refused_with_the_reason() {
+        let ok = Beam {
+            lateral_fwhm_um: 0.0,
+            axial_fwhm_um: Some(8.0),
+            medium_index: 1.0,
+            retina_index: 3.0,
+            fan_per_mm: [0.1, -0.1],
+        };
+        assert_eq!(ok.check(), Ok(()));
+        let bad = |b: Beam, why: &str| {
+            let e = b.check().unwrap_err();
+            assert!(e.contains(why), "{b:?}: {e}");
+        };
+        for v in [-0.1, f64::NAN, f64::INFINITY] {
+            bad(
+                Beam {
+                    lateral_fwhm_um: v,
+                    ..ok.clone()
+                },
+                "resolutions",
+            );
+        }
+        for v in [0.0, -1.0, f64::NAN] {
+            bad(
+                Beam {
+                    axial_fwhm_um: Some(v),
+                    ..ok.clone()
+                },
+                "resolutions",
+            );
+        }
+        for v in [0.999, 3.001, f64::NAN] {
+            bad(
+                Beam {
+                    medium_index: v,
+                    ..ok.clone()
+                },
+                "refractive",
+            );
+            bad(
+                Beam {
+                    retina_index: v,
+                    ..ok.clone()
+                },
+                "refractive",
+            );
+        }
+        for v in [0.1001, -0.1001, f64::NAN] {
+            bad(
+                Beam {
+                    fan_per_mm: [0.0, v],
+                    ..ok.clone()
+                },
+                "fan tilt",
+            );
+            bad(
+                Beam {
+                    fan_per_mm: [v, 0.0],
+                    ..ok.clone()
+                },
+                "fan tilt",
+            );
+        }
+    }
 }

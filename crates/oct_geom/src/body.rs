@@ -410,7 +410,10 @@ mod tests {
             put(&mut c, i, 16, 300.0, true);
         }
         let (b, mut labels) = find_tool(&c, &G).unwrap();
-        assert_eq!(scans(&b), (0..=12).map(|i| i * G.ny + 10).collect::<Vec<_>>());
+        assert_eq!(
+            scans(&b),
+            (0..=12).map(|i| i * G.ny + 10).collect::<Vec<_>>()
+        );
         assert_eq!(b.n_bodies, 3);
         assert_eq!(b.fraction, 13.0 / 59.0);
         assert_eq!(b.shadow_fraction, 1.0);
@@ -482,7 +485,10 @@ mod tests {
                 }
             }
         }
-        assert_eq!(find_tool(&empty(), &G).unwrap_err(), "no A-scan shows a strong echo");
+        assert_eq!(
+            find_tool(&empty(), &G).unwrap_err(),
+            "no A-scan shows a strong echo"
+        );
     }
 
     #[test]
@@ -496,7 +502,10 @@ mod tests {
                 Ok((b, _)) => assert!(ok && b.shadow_fraction == 0.5),
                 Err(e) => {
                     assert!(!ok, "{e}");
-                    assert!(e.contains("0 layer(s)") && e.contains("and 1 bodies that cast no shadow"), "{e}");
+                    assert!(
+                        e.contains("0 layer(s)") && e.contains("and 1 bodies that cast no shadow"),
+                        "{e}"
+                    );
                 }
             }
         }
@@ -512,7 +521,10 @@ mod tests {
             }
         }
         let e = find_tool(&c, &G).unwrap_err();
-        assert!(e.contains("form 1 layer(s)") && e.contains("and 0 bodies"), "{e}");
+        assert!(
+            e.contains("form 1 layer(s)") && e.contains("and 0 bodies"),
+            "{e}"
+        );
         // 15 wide (0.75): not a sheet
         let mut c = empty();
         for i in 2..17 {
@@ -555,7 +567,8 @@ mod tests {
 
     #[test]
     fn lateral_variances_are_the_principal_variances_of_the_positions() {
-        let close = |(a, b): (f64, f64), (c, d): (f64, f64)| (a - c).abs() < 1e-9 && (b - d).abs() < 1e-9;
+        let close =
+            |(a, b): (f64, f64), (c, d): (f64, f64)| (a - c).abs() < 1e-9 && (b - d).abs() < 1e-9;
         let line = stats_of(&[(0.0, 0.0), (10.0, 0.0), (20.0, 0.0)]);
         assert!(close(lateral_variances(&line), (200.0 / 3.0, 0.0)));
         let diag = stats_of(&[(0.0, 0.0), (10.0, 10.0), (20.0, 20.0)]);
@@ -633,7 +646,9 @@ mod tests {
     #[test]
     fn ends_leaving_counts_each_end_within_two_pixels_that_touches_the_edge() {
         let line = |edges: &[usize]| -> Vec<Point> {
-            (2..16).map(|i| point(i, 8, 100.0, edges.contains(&i))).collect()
+            (2..16)
+                .map(|i| point(i, 8, 100.0, edges.contains(&i)))
+                .collect()
         };
         assert_eq!(ends_leaving(&line(&[]), &G), 0);
         assert_eq!(ends_leaving(&line(&[2]), &G), 1);

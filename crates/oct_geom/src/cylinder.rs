@@ -411,7 +411,14 @@ mod tests {
     /// Points on a cylinder along `axis` through `c`, radius `r` times (1 + `wobble`) and
     /// (1 - `wobble`) alternately, on a grid of `n_phi` angles over `arc_deg` (centred on the
     /// frame's second vector) by 10 positions along 200 units.
-    fn arc(c: [f64; 3], axis: [f64; 3], r: f64, arc_deg: f64, n_phi: usize, wobble: f64) -> Vec<[f64; 3]> {
+    fn arc(
+        c: [f64; 3],
+        axis: [f64; 3],
+        r: f64,
+        arc_deg: f64,
+        n_phi: usize,
+        wobble: f64,
+    ) -> Vec<[f64; 3]> {
         let a = Vector3::from(axis).normalize();
         let (e1, e2) = frame(&a);
         let mut out = Vec::new();
@@ -420,7 +427,9 @@ mod tests {
             for m in 0..10 {
                 let sign = if (k + m) % 2 == 0 { 1.0 } else { -1.0 };
                 let rr = r * (1.0 + sign * wobble);
-                let p = Vector3::from(c) + a * (20.0 * m as f64 - 90.0) + (e1 * phi.sin() + e2 * phi.cos()) * rr;
+                let p = Vector3::from(c)
+                    + a * (20.0 * m as f64 - 90.0)
+                    + (e1 * phi.sin() + e2 * phi.cos()) * rr;
                 out.push(p.into());
             }
         }
@@ -442,7 +451,11 @@ mod tests {
         // achieved 1.9e-6
         assert!((c.axis - Vector3::z()).norm() < 1e-5, "{}", c.axis);
         // the axis point nearest the centroid (achieved 7.7e-5 off, along the axis)
-        assert!((c.point - Vector3::new(5.0, -3.0, 7.0)).norm() < 3e-4, "{}", c.point);
+        assert!(
+            (c.point - Vector3::new(5.0, -3.0, 7.0)).norm() < 3e-4,
+            "{}",
+            c.point
+        );
     }
 
     #[test]
@@ -452,7 +465,11 @@ mod tests {
             let c = fit_cylinder(&pts, &FitOptions::default()).unwrap();
             let a = Vector3::from(axis).normalize();
             let big = c.axis.iamax();
-            assert!(c.axis[big] > 0.0 && (c.axis.dot(&a).abs() - 1.0).abs() < 1e-9, "{}", c.axis);
+            assert!(
+                c.axis[big] > 0.0 && (c.axis.dot(&a).abs() - 1.0).abs() < 1e-9,
+                "{}",
+                c.axis
+            );
             assert!((c.radius - 40.0).abs() < 1e-6);
         }
     }
@@ -489,7 +506,10 @@ mod tests {
         let wide = fit((55.0, 1e3));
         let (mid, narrow) = (fit((55.0, 0.01)), fit((55.0, 0.001)));
         assert!((wide - 50.0).abs() < 1e-4, "{wide}");
-        assert!(50.01 < mid && mid < narrow && narrow < 55.0, "{mid} {narrow}");
+        assert!(
+            50.01 < mid && mid < narrow && narrow < 55.0,
+            "{mid} {narrow}"
+        );
         let below = fit((45.0, 0.01));
         assert!(45.0 < below && below < 49.99, "{below}");
     }
@@ -511,14 +531,20 @@ mod tests {
         };
         assert!(flat(19.0).is_ok());
         let err = flat(21.0).unwrap_err();
-        assert!(matches!(err, OctError::Degenerate { .. }) && err.to_string().contains("too flat"), "{err}");
+        assert!(
+            matches!(err, OctError::Degenerate { .. }) && err.to_string().contains("too flat"),
+            "{err}"
+        );
     }
 
     #[test]
     fn a_fit_needs_six_finite_points() {
         let pts = arc([0.0; 3], [0.0, 0.0, 1.0], 50.0, 180.0, 3, 0.0);
         let err = fit_cylinder(&pts[..5], &FitOptions::default()).unwrap_err();
-        assert!(matches!(err, OctError::Shape { name: "points", .. }), "{err}");
+        assert!(
+            matches!(err, OctError::Shape { name: "points", .. }),
+            "{err}"
+        );
         assert!(err.to_string().contains("at least 6 points"), "{err}");
         let mut bad = pts.clone();
         bad[3][1] = f64::INFINITY;
@@ -535,15 +561,26 @@ mod tests {
         assert!((coverage_deg(&mut [0.0, q, -q]) - 180.0).abs() < 1e-12);
         // across +-pi: the two points are 0.283 rad apart the short way
         let c = coverage_deg(&mut [3.0, -3.0]);
-        assert!((c - (std::f64::consts::TAU - 6.0).to_degrees()).abs() < 1e-12, "{c}");
+        assert!(
+            (c - (std::f64::consts::TAU - 6.0).to_degrees()).abs() < 1e-12,
+            "{c}"
+        );
     }
 
     #[test]
     fn the_frame_completes_any_axis_right_handed() {
-        for a in [Vector3::x(), Vector3::y(), Vector3::z(), Vector3::new(0.89, 0.3, -0.2).normalize(), Vector3::new(-0.95, 0.1, 0.3).normalize()] {
+        for a in [
+            Vector3::x(),
+            Vector3::y(),
+            Vector3::z(),
+            Vector3::new(0.89, 0.3, -0.2).normalize(),
+            Vector3::new(-0.95, 0.1, 0.3).normalize(),
+        ] {
             let (e1, e2) = frame(&a);
             assert!((e1.norm() - 1.0).abs() < 1e-12 && (e2.norm() - 1.0).abs() < 1e-12);
-            assert!(e1.dot(&a).abs() < 1e-12 && e2.dot(&a).abs() < 1e-12 && e1.dot(&e2).abs() < 1e-12);
+            assert!(
+                e1.dot(&a).abs() < 1e-12 && e2.dot(&a).abs() < 1e-12 && e1.dot(&e2).abs() < 1e-12
+            );
             assert!((e1.cross(&e2) - a).norm() < 1e-12, "{a}");
         }
     }

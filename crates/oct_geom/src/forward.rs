@@ -391,3 +391,202 @@ pub fn simulate(needle: &Needle, model: &ScanModel) -> Result<Vec<f32>> {
     );
     Ok(out)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SHAPE: [usize; 3] = [12, 12, 128];
+    const VOX: [f64; 3] = [4.0, 4.0, 4.0];
+
+    /// A level needle along x, its tip at x = 30 um, centre line at depth 200 um under y = 24:
+    /// its top at 180 um (row 45); tissue from 400 um (row 100).
+    fn scene() -> (Needle, ScanModel) {
+        let n = Needle::cylinder([30.0, 24.0, 200.0], [1.0, 0.0, 0.0], 20.0, 2000.0);
+        let mut m = ScanModel::new(SHAPE, VOX, 11);
+        m.tissue.surface_um = 400.0;
+        m.tissue.curvature_radius_um = f64::INFINITY;
+        (n, m)
+    }
+
+    fn ascan(v: &[f32], i: usize, j: usize) -> &[f32] {
+        let nz = SHAPE[2];
+        &v[(i * SHAPE[1] + j) * nz..(i * SHAPE[1] + j + 1) * nz]
+    }
+
+    fn lin(db: f32) -> f64 {
+        10f64.powf(f64::from(db) / 10.0)
+    }
+
+    fn argmax(c: &[f32]) -> usize {
+        (0..c.len()).max_by(|&a, &b| c[a].total_cmp(&c[b])).unwrap()
+    }
+
+    #[test]
+    fn noise_alone_has_the_floors_mean_intensity() {
+        let (mut n, mut m) = scene();
+        n.tip_um = [-5000.0, -5000.0, 200.0];
+        m.tissue.surface_um = 1e5;
+        m.noise_floor_db = 3.0;
+        let v = simulate(&n, &m).unwrap();
+        let mean = v.iter().map(|&x| lin(x)).sum::<f64>() / v.len() as f64;
+        // 18432 exponential draws: 0.7 % standard error (achieved 0.3 % off)
+        assert!((mean / 10f64.powf(0.3) - 1.0).abs() < 0.03, "{mean}");
+    }
+
+    #[test]
+    fn the_tool_echoes_at_its_top_and_shadows_the_tissue_beneath() {
+        let (n, m) = scene();
+        let v = simulate(&n, &m).unwrap();
+        for i in [1, 4, 7] {
+            let c = ascan(&v, i, 6);
+            assert_eq!(argmax(c), 45, "A-scan ({i}, 6)");
+            assert!(c[45] > 40.0, "{}", c[45]);
+            // beneath the tool: noise, tissue or not
+            let under = c[101..].iter().map(|&x| lin(x)).sum::<f64>() / 27.0;
+            assert!(under < 2.0, "{under}");
+        }
+        // past the tip (x = 40 um) and beside the tool (y = 0): no echo, tissue from row 100
+        for (i, j) in [(10, 6), (4, 0)] {
+            let c = ascan(&v, i, j);
+            assert!(c[..95].iter().all(|&x| x < 25.0), "({i}, {j})");
+            let tissue = c[101..].iter().map(|&x| lin(x)).sum::<f64>() / 27.0;
+            assert!(tissue > 50.0, "({i}, {j}): {tissue}");
+        }
+    }
+
+    #[test]
+    fn levels_scale_the_tool_and_tissue_and_the_floor_shifts_everything() {
+        let (n, m) = scene();
+        let base = simulate(&n, &m).unwrap();
+        let with = |f: &dyn Fn(&mut ScanModel)| {
+            let mut m2 = m.clone();
+            f(&mut m2);
+            simulate(&n, &m2).unwrap()
+        };
+        // the floor up 3 dB: every voxel up 3 dB (same draws)
+        let up = with(&|m| m.noise_floor_db = 3.0);
+        assert!(base
+            .iter()
+            .zip(&up)
+            .all(|(a, b)| (b - a - 3.0).abs() < 0.02));
+        // the tool 10 dB brighter, by its level or its gain: its peak 10 dB up
+        for v in [with(&|m| m.tool_db = 60.0), with(&|m| m.tool_gain = 10.0)] {
+            let (a, b) = (ascan(&base, 4, 6)[45], ascan(&v, 4, 6)[45]);
+            // the noise's phasor, 43 dB down, moves it by a few hundredths (achieved 0.04)
+            assert!((b - a - 10.0).abs() < 0.12, "{a} -> {b}");
+            // the tissue beside it unchanged
+            assert_eq!(ascan(&base, 4, 0), ascan(&v, 4, 0));
+        }
+        // tissue 10 dB brighter: its mean intensity tenfold (less the noise's share)
+        for v in [
+            with(&|m| m.tissue_db = 38.0),
+            with(&|m| m.tissue_gain = 10.0),
+        ] {
+            let sum = |x: &[f32]| x[101..].iter().map(|&d| lin(d)).sum::<f64>();
+            let r = sum(ascan(&v, 4, 0)) / sum(ascan(&base, 4, 0));
+            assert!((r - 10.0).abs() < 0.3, "{r}");
+        }
+    }
+
+    #[test]
+    fn the_dc_line_and_the_saturated_rows_span_every_ascan() {
+        let (mut n, mut m) = scene();
+        n.tip_um = [-5000.0, -5000.0, 200.0];
+        m.tissue.surface_um = 1e5;
+        let a = &mut m.artefacts;
+        a.full_scale_db = 45.0;
+        a.saturated_um = 12.0;
+        a.dc_db = 30.0;
+        a.dc_delay_um = 200.0;
+        let v = simulate(&n, &m).unwrap();
+        assert!(v.iter().all(|&x| x <= 45.0));
+        let mut dc = Vec::new();
+        for a in 0..SHAPE[0] * SHAPE[1] {
+            let c = &v[a * 128..(a + 1) * 128];
+            assert_eq!(&c[..3], &[45.0; 3]);
+            assert!(c[3] < 45.0);
+            dc.push(c[50]);
+            assert!(c[55..].iter().all(|&x| x < 25.0));
+        }
+        // the line 30 dB over the noise in every A-scan (the noise's phase moves it by a
+        // fraction of a dB)
+        assert!(dc.iter().all(|&x| (x - 30.0).abs() < 1.5), "{dc:?}");
+    }
+
+    #[test]
+    fn a_model_out_of_range_is_refused_by_name() {
+        let (n, m) = scene();
+        let name = |f: &dyn Fn(&mut ScanModel)| {
+            let mut m2 = m.clone();
+            f(&mut m2);
+            match simulate(&n, &m2) {
+                Err(OctError::Value { name, .. }) => name,
+                Err(e) => panic!("{e}"),
+                Ok(_) => "accepted",
+            }
+        };
+        assert_eq!(name(&|_| {}), "accepted");
+        assert_eq!(name(&|m| m.shape = [0, 4, 4]), "shape");
+        assert_eq!(name(&|m| m.shape = [1 << 16, 1 << 15, 2]), "shape");
+        assert_eq!(name(&|m| m.voxel_um = [4.0, 0.0, 4.0]), "voxel_um");
+        assert_eq!(name(&|m| m.voxel_um = [4.0, 4.0, f64::NAN]), "voxel_um");
+        for f in [
+            |m: &mut ScanModel| m.center_nm = 0.0,
+            |m: &mut ScanModel| m.bandwidth_nm = -1.0,
+            |m: &mut ScanModel| m.tool_gain = 0.0,
+            |m: &mut ScanModel| m.tissue_gain = f64::INFINITY,
+        ] {
+            assert_eq!(name(&f), "center_nm");
+        }
+        for f in [
+            |m: &mut ScanModel| m.noise_floor_db = f64::NAN,
+            |m: &mut ScanModel| m.tool_db = f64::INFINITY,
+            |m: &mut ScanModel| m.shaft_db = f64::NAN,
+            |m: &mut ScanModel| m.tissue_db = f64::NAN,
+            |m: &mut ScanModel| m.tissue.surface_um = f64::NAN,
+            |m: &mut ScanModel| m.tool_diffuse_fraction = 1.01,
+            |m: &mut ScanModel| m.tool_diffuse_fraction = -0.01,
+            |m: &mut ScanModel| m.tool_lobe_deg = 0.0,
+            |m: &mut ScanModel| m.tool_lobe_deg = 90.01,
+        ] {
+            assert_eq!(name(&f), "tool_db");
+        }
+        assert_eq!(name(&|m| m.tool_lobe_deg = 90.0), "accepted");
+        assert_eq!(name(&|m| m.tool_diffuse_fraction = 1.0), "accepted");
+        assert_eq!(name(&|m| m.tissue.attenuation_per_um = -1e-9), "tissue");
+        assert_eq!(
+            name(&|m| m.tissue.attenuation_per_um = f64::INFINITY),
+            "tissue"
+        );
+        assert_eq!(name(&|m| m.tissue.curvature_radius_um = 0.0), "tissue");
+        assert_eq!(name(&|m| m.tissue.curvature_radius_um = f64::NAN), "tissue");
+        assert_eq!(name(&|m| m.beam.medium_index = 0.5), "beam");
+        assert_eq!(name(&|m| m.artefacts.zero_delay_um = 1.0), "artefacts");
+    }
+
+    #[test]
+    fn the_axial_resolution_is_the_coherence_length_unless_given() {
+        let m = ScanModel::new(SHAPE, VOX, 0);
+        // (2 ln 2 / pi) 1.06^2 / 0.1 um
+        let l = 2.0 * std::f64::consts::LN_2 / std::f64::consts::PI * 1.06 * 1.06 / 0.1;
+        assert!((m.axial_fwhm_um() - l).abs() < 1e-12 && (l - 4.96).abs() < 0.01);
+        let mut m2 = m.clone();
+        m2.center_nm = 800.0;
+        m2.bandwidth_nm = 50.0;
+        assert!((m2.axial_fwhm_um() - l * (0.8f64 / 1.06).powi(2) * 2.0).abs() < 1e-12);
+        m2.beam.axial_fwhm_um = Some(8.0);
+        assert_eq!(m2.axial_fwhm_um(), 8.0);
+    }
+
+    #[test]
+    fn reflectivity_is_a_specular_lobe_over_a_diffuse_floor() {
+        assert!((reflectivity(1.0, 15.0) - 1.05).abs() < 1e-12);
+        // one lobe width off normal: exp(-1/2) + 0.05 cos
+        let c = 15f64.to_radians().cos();
+        assert!((reflectivity(c, 15.0) - ((-0.5f64).exp() + 0.05 * c)).abs() < 1e-12);
+        let c = 60f64.to_radians().cos();
+        assert!((reflectivity(c, 30.0) - ((-2.0f64).exp() + 0.05 * c)).abs() < 1e-12);
+        assert!((reflectivity(0.0, 15.0) - (-0.5 * 36.0f64).exp()).abs() < 1e-12);
+    }
+}

@@ -189,7 +189,8 @@ mod tests {
     }
 
     fn on_top(is: std::ops::RangeInclusive<usize>, js: &[usize]) -> Vec<(usize, usize, f64)> {
-        is.flat_map(|i| js.iter().map(move |&j| (i, j, top(j)))).collect()
+        is.flat_map(|i| js.iter().map(move |&j| (i, j, top(j))))
+            .collect()
     }
 
     #[test]
@@ -209,7 +210,12 @@ mod tests {
     #[test]
     fn a_piece_off_the_surface_or_on_its_far_side_stays_out() {
         // 2 um off (the tolerance) joins, 2.5 um does not
-        let at = |dz: f64| on_top(8..=9, &[9, 10]).into_iter().map(|(i, j, z)| (i, j, z + dz)).collect::<Vec<_>>();
+        let at = |dz: f64| {
+            on_top(8..=9, &[9, 10])
+                .into_iter()
+                .map(|(i, j, z)| (i, j, z + dz))
+                .collect::<Vec<_>>()
+        };
         assert_eq!(grow(&at(2.0)).0, 4);
         assert_eq!(grow(&at(-2.0)).0, 4);
         assert_eq!(grow(&at(2.5)).0, 0);
@@ -233,7 +239,11 @@ mod tests {
     fn one_echo_joins_per_ascan_the_shallowest() {
         // two echoes in each A-scan of the piece, both within the tolerance
         let mut p = on_top(8..=9, &[9, 10]);
-        p.extend(on_top(8..=9, &[9, 10]).into_iter().map(|(i, j, z)| (i, j, z - 1.5)));
+        p.extend(
+            on_top(8..=9, &[9, 10])
+                .into_iter()
+                .map(|(i, j, z)| (i, j, z - 1.5)),
+        );
         let (n, members) = grow(&p);
         assert_eq!(n, 4);
         assert!(members[12..].iter().all(|&(_, s)| s == 1), "{members:?}");

@@ -305,7 +305,11 @@ mod tests {
             assert!((h.t_um - top).abs() < FACETS * r * 2.0, "y {y}: {}", h.t_um);
             let cos = (r * r - y * y).sqrt() / r;
             // a facet's normal is off the radius by half a facet at most (0.7 deg)
-            assert!((h.cos_incidence - cos).abs() < 0.015, "y {y}: {}", h.cos_incidence);
+            assert!(
+                (h.cos_incidence - cos).abs() < 0.015,
+                "y {y}: {}",
+                h.cos_incidence
+            );
             assert_eq!(h.part, Part::Cannula);
         }
         // past the tip, past the back, beside it: nothing
@@ -313,13 +317,19 @@ mod tests {
         assert!(down(&m, 300.0, 50.5).is_none());
         assert!(down(&m, 499.5, 0.0).is_some() && down(&m, 100.5, 0.0).is_some());
         // out of reach
-        assert!(m.first_hit([300.0, 0.0, 0.0], [0.0, 0.0, 1.0], 249.0).is_none());
+        assert!(m
+            .first_hit([300.0, 0.0, 0.0], [0.0, 0.0, 1.0], 249.0)
+            .is_none());
         // along the axis onto the tip face, square on
-        let h = m.first_hit([900.0, 10.0, 305.0], [-1.0, 0.0, 0.0], 1e4).unwrap();
+        let h = m
+            .first_hit([900.0, 10.0, 305.0], [-1.0, 0.0, 0.0], 1e4)
+            .unwrap();
         assert!((h.t_um - 400.0).abs() < 1e-9 && (h.cos_incidence - 1.0).abs() < 1e-9);
         assert_eq!(h.part, Part::Cannula);
         // the back cap closes the tube (counted with the shaft)
-        let h = m.first_hit([-900.0, 10.0, 305.0], [1.0, 0.0, 0.0], 1e4).unwrap();
+        let h = m
+            .first_hit([-900.0, 10.0, 305.0], [1.0, 0.0, 0.0], 1e4)
+            .unwrap();
         assert!((h.t_um - 1000.0).abs() < 1e-9 && h.part == Part::Shaft);
     }
 
@@ -336,7 +346,10 @@ mod tests {
         let up = Needle::cylinder([10.0, 20.0, 900.0], [0.0, 0.0, 1.0], 30.0, 500.0);
         let m = up.mesh().unwrap();
         let (lo, hi) = m.lateral_bounds();
-        assert!(close(lo[0], -20.0) && close(hi[0], 40.0) && close(lo[1], -10.0) && close(hi[1], 50.0), "{lo:?} {hi:?}");
+        assert!(
+            close(lo[0], -20.0) && close(hi[0], 40.0) && close(lo[1], -10.0) && close(hi[1], 50.0),
+            "{lo:?} {hi:?}"
+        );
         let (z0, z1) = m.depth_bounds();
         assert!(close(z0, 400.0) && close(z1, 900.0));
         // a ray down it meets the back cap first
@@ -360,10 +373,16 @@ mod tests {
         assert!((h.t_um - (300.0 - r)).abs() < 1e-6, "{}", h.t_um);
         assert_eq!(h.part, Part::Cannula);
         // from beneath the ray enters through the face, half a radius above the axis
-        let h = m.first_hit([x, 0.0, 1000.0], [0.0, 0.0, -1.0], 1e4).unwrap();
+        let h = m
+            .first_hit([x, 0.0, 1000.0], [0.0, 0.0, -1.0], 1e4)
+            .unwrap();
         assert!((h.t_um - (700.0 + 0.5 * r)).abs() < 1e-6, "{}", h.t_um);
         // incidence on the 45 deg face
-        assert!((h.cos_incidence - 0.5f64.sqrt()).abs() < 1e-6, "{}", h.cos_incidence);
+        assert!(
+            (h.cos_incidence - 0.5f64.sqrt()).abs() < 1e-6,
+            "{}",
+            h.cos_incidence
+        );
         // bevel down: from above, the face half a radius below the axis
         let m = bevel(180.0).mesh().unwrap();
         let h = down(&m, x, 0.0).unwrap();
@@ -389,18 +408,32 @@ mod tests {
         assert!(n.has_shaft());
         let m = n.mesh().unwrap();
         let h = down(&m, 400.0, 0.0).unwrap();
-        assert!((h.t_um - 250.0).abs() < 0.01 && h.part == Part::Cannula, "{h:?}");
+        assert!(
+            (h.t_um - 250.0).abs() < 0.01 && h.part == Part::Cannula,
+            "{h:?}"
+        );
         let h = down(&m, 300.0, 0.0).unwrap();
-        assert!((h.t_um - 50.0).abs() < 0.05 && h.part == Part::Shaft, "{h:?}");
+        assert!(
+            (h.t_um - 50.0).abs() < 0.05 && h.part == Part::Shaft,
+            "{h:?}"
+        );
         // beside the cannula, above the shoulder: the shaft's top
         let h = down(&m, 340.0, 100.0).unwrap();
-        assert!((h.t_um - (300.0 - (250.0f64.powi(2) - 1e4).sqrt())).abs() < 0.05, "{h:?}");
+        assert!(
+            (h.t_um - (300.0 - (250.0f64.powi(2) - 1e4).sqrt())).abs() < 0.05,
+            "{h:?}"
+        );
         assert!(down(&m, 360.0, 100.0).is_none());
         let (lo, hi) = m.lateral_bounds();
         assert!((lo[1] + 250.0).abs() < 1e-9 && (hi[1] - 250.0).abs() < 1e-9);
         // the shoulder, seen along the axis from the tip's side, 150 um behind the tip
-        let h = m.first_hit([900.0, 150.0, 303.0], [-1.0, 0.0, 0.0], 1e4).unwrap();
-        assert!((h.t_um - 550.0).abs() < 1e-6 && h.part == Part::Shaft, "{h:?}");
+        let h = m
+            .first_hit([900.0, 150.0, 303.0], [-1.0, 0.0, 0.0], 1e4)
+            .unwrap();
+        assert!(
+            (h.t_um - 550.0).abs() < 1e-6 && h.part == Part::Shaft,
+            "{h:?}"
+        );
         // no shaft: not wider than the cannula, or not shorter than the tool
         for (sr, free) in [(50.0, 150.0), (250.0, 400.0)] {
             let n = Needle {
@@ -409,7 +442,10 @@ mod tests {
                 ..along_x(50.0)
             };
             assert!(!n.has_shaft());
-            assert_eq!(down(&n.mesh().unwrap(), 300.0, 0.0).unwrap().part, Part::Cannula);
+            assert_eq!(
+                down(&n.mesh().unwrap(), 300.0, 0.0).unwrap().part,
+                Part::Cannula
+            );
         }
     }
 
@@ -424,25 +460,89 @@ mod tests {
     #[test]
     fn each_bad_parameter_is_refused_by_name() {
         let n = along_x(50.0);
-        for axis in [[0.0; 3], [f64::NAN, 0.0, 1.0], [1e-13, 0.0, 0.0], [f64::INFINITY, 0.0, 0.0]] {
+        for axis in [
+            [0.0; 3],
+            [f64::NAN, 0.0, 1.0],
+            [1e-13, 0.0, 0.0],
+            [f64::INFINITY, 0.0, 0.0],
+        ] {
             refused(Needle { axis, ..n.clone() }, "axis");
         }
-        refused(Needle { tip_um: [0.0, f64::NAN, 0.0], ..n.clone() }, "tip_um");
+        refused(
+            Needle {
+                tip_um: [0.0, f64::NAN, 0.0],
+                ..n.clone()
+            },
+            "tip_um",
+        );
         for radius_um in [0.0, -1.0, f64::INFINITY, f64::NAN] {
-            refused(Needle { radius_um, ..n.clone() }, "radius_um");
+            refused(
+                Needle {
+                    radius_um,
+                    ..n.clone()
+                },
+                "radius_um",
+            );
         }
         for bevel_deg in [0.0, -10.0, 90.001, f64::NAN] {
-            refused(Needle { bevel_deg, ..n.clone() }, "bevel_deg");
+            refused(
+                Needle {
+                    bevel_deg,
+                    ..n.clone()
+                },
+                "bevel_deg",
+            );
         }
-        assert!(Needle { bevel_deg: 30.0, ..n.clone() }.mesh().is_ok());
+        assert!(Needle {
+            bevel_deg: 30.0,
+            ..n.clone()
+        }
+        .mesh()
+        .is_ok());
         for shaft_length_um in [0.0, f64::INFINITY] {
-            refused(Needle { shaft_length_um, ..n.clone() }, "shaft_length_um");
+            refused(
+                Needle {
+                    shaft_length_um,
+                    ..n.clone()
+                },
+                "shaft_length_um",
+            );
         }
-        refused(Needle { bevel_roll_deg: f64::NAN, ..n.clone() }, "shaft_length_um");
-        refused(Needle { shaft_radius_um: -1.0, ..n.clone() }, "shaft_radius_um");
-        refused(Needle { shaft_radius_um: f64::NAN, ..n.clone() }, "shaft_radius_um");
-        refused(Needle { free_length_um: 0.0, ..n.clone() }, "shaft_radius_um");
-        refused(Needle { free_length_um: f64::INFINITY, ..n.clone() }, "shaft_radius_um");
+        refused(
+            Needle {
+                bevel_roll_deg: f64::NAN,
+                ..n.clone()
+            },
+            "shaft_length_um",
+        );
+        refused(
+            Needle {
+                shaft_radius_um: -1.0,
+                ..n.clone()
+            },
+            "shaft_radius_um",
+        );
+        refused(
+            Needle {
+                shaft_radius_um: f64::NAN,
+                ..n.clone()
+            },
+            "shaft_radius_um",
+        );
+        refused(
+            Needle {
+                free_length_um: 0.0,
+                ..n.clone()
+            },
+            "shaft_radius_um",
+        );
+        refused(
+            Needle {
+                free_length_um: f64::INFINITY,
+                ..n.clone()
+            },
+            "shaft_radius_um",
+        );
         // with a shaft, the free length must pass the bevel's face (2 r cot 45 = 100 um)
         let shafted = |free: f64| Needle {
             bevel_deg: 45.0,

@@ -123,7 +123,11 @@ mod tests {
         for d in 0..3 {
             let name = ["x", "y", "z"][d];
             for edge in [0.0, FIELD[d]] {
-                assert_eq!(free(&with(|r| r.tip_um[d] = edge)), Ok(()), "{name} = {edge}");
+                assert_eq!(
+                    free(&with(|r| r.tip_um[d] = edge)),
+                    Ok(()),
+                    "{name} = {edge}"
+                );
             }
             for out in [-1e-6, FIELD[d] + 1e-6, f64::NAN, f64::INFINITY] {
                 let err = free(&with(|r| r.tip_um[d] = out)).unwrap_err();
@@ -143,7 +147,10 @@ mod tests {
                 r.residual_um = 0.0;
             }))
             .unwrap_err();
-            assert!(err.contains("beyond the field (2000.0 um wide)"), "{bad}: {err}");
+            assert!(
+                err.contains("beyond the field (2000.0 um wide)"),
+                "{bad}: {err}"
+            );
         }
     }
 

@@ -501,7 +501,13 @@ mod tests {
 
     #[test]
     fn the_finite_test_refuses_nan_and_both_infinities() {
-        assert!(all_finite(&[0.0, -1.0, f32::MAX, f32::MIN, f32::MIN_POSITIVE]));
+        assert!(all_finite(&[
+            0.0,
+            -1.0,
+            f32::MAX,
+            f32::MIN,
+            f32::MIN_POSITIVE
+        ]));
         assert!(all_finite(&[]));
         for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
             assert!(!all_finite(&[1.0, bad, 2.0]), "{bad}");

@@ -266,7 +266,9 @@ mod tests {
                 2.0 - (2.0 * (1.0 - u)).sqrt()
             }
         };
-        let mut v: Vec<f32> = (0..n).map(|i| q((i as f64 + 0.5) / n as f64) as f32).collect();
+        let mut v: Vec<f32> = (0..n)
+            .map(|i| q((i as f64 + 0.5) / n as f64) as f32)
+            .collect();
         v.rotate_left(n / 3);
         v
     }
@@ -287,7 +289,10 @@ mod tests {
         assert!(close(s.q25, 0.5f64.sqrt(), 5e-3), "{s:?}");
         // the extreme quantiles, at u = 0.5 / n and 1 - 0.5 / n
         let edge = (1.0 / 20000f64).sqrt();
-        assert!(close(s.min, edge, 1e-6) && close(s.max, 2.0 - edge, 1e-6), "{s:?}");
+        assert!(
+            close(s.min, edge, 1e-6) && close(s.max, 2.0 - edge, 1e-6),
+            "{s:?}"
+        );
     }
 
     #[test]
@@ -295,7 +300,9 @@ mod tests {
         // density 2x on [0, 1]: mode at the top (smoothed over 5 bins: 2.5 bins below it),
         // median 0.707, q05 0.224
         let n = 20000;
-        let up: Vec<f32> = (0..n).map(|i| ((i as f64 + 0.5) / n as f64).sqrt() as f32).collect();
+        let up: Vec<f32> = (0..n)
+            .map(|i| ((i as f64 + 0.5) / n as f64).sqrt() as f32)
+            .collect();
         let s = stats_of(&up);
         assert!(close(s.floor, 1.0 - 2.5 / 1024.0, 2e-3), "{s:?}");
         assert!(close(s.spread, 1.0 - 0.05f64.sqrt(), 5e-3), "{s:?}");
@@ -348,7 +355,10 @@ mod tests {
         // the same a million up: the same spread (the floor rounds to 1e6 in f32)
         let up: Vec<f32> = v.iter().map(|x| x + 1e6).collect();
         let s = stats_of(&up);
-        assert!(close(s.floor, 1e6, 0.07) && close(s.spread, 0.2, 2e-3), "{s:?}");
+        assert!(
+            close(s.floor, 1e6, 0.07) && close(s.spread, 0.2, 2e-3),
+            "{s:?}"
+        );
     }
 
     #[test]
@@ -364,7 +374,10 @@ mod tests {
         let small: Vec<f32> = triangle(20000).iter().map(|x| x * 5e-4).collect();
         let s = stats_of(&small);
         assert!(close(s.floor, f64::from(base.floor) * 5e-4, 1e-9), "{s:?}");
-        assert!(close(s.spread, f64::from(base.spread) * 5e-4, 1e-9), "{s:?}");
+        assert!(
+            close(s.spread, f64::from(base.spread) * 5e-4, 1e-9),
+            "{s:?}"
+        );
     }
 
     #[test]
@@ -382,7 +395,10 @@ mod tests {
             }
         );
         let s = stats_of(&[3.5; 10]);
-        assert_eq!((s.floor, s.max, s.min, s.q25, s.spread), (3.5, 3.5, 3.5, 3.5, 0.0));
+        assert_eq!(
+            (s.floor, s.max, s.min, s.q25, s.spread),
+            (3.5, 3.5, 3.5, 3.5, 0.0)
+        );
         assert_eq!(s.threshold, f32::INFINITY);
     }
 
@@ -413,7 +429,10 @@ mod tests {
         let rows = quiet_rows(&rows_sample(5, 9, |k| (8 - k) as f32), 5, 9);
         assert_eq!(rows, (1..9).collect::<Vec<_>>());
         // a shallow volume or no A-scans: every row
-        assert_eq!(quiet_rows(&rows_sample(5, 8, |k| k as f32), 5, 8), (0..8).collect::<Vec<_>>());
+        assert_eq!(
+            quiet_rows(&rows_sample(5, 8, |k| k as f32), 5, 8),
+            (0..8).collect::<Vec<_>>()
+        );
         assert_eq!(quiet_rows(&[], 0, 12), (0..12).collect::<Vec<_>>());
     }
 
@@ -453,12 +472,23 @@ mod tests {
         let stats = noise_stats(&view);
         // uniform noise on [0, 10]: the floor near the median (5), the spread near 5 - 0.5;
         // the quietest rows' medians lie a little below (achieved 4.64 and 4.17)
-        assert!(close(stats.floor, 4.7, 0.3) && close(stats.spread, 4.2, 0.3), "{stats:?}");
+        assert!(
+            close(stats.floor, 4.7, 0.3) && close(stats.spread, 4.2, 0.3),
+            "{stats:?}"
+        );
         let rows = row_thresholds(&view, &stats);
         assert_eq!(rows.len(), 32);
         assert_eq!(rows[5], 7.0 + 0.5 * stats.spread);
         // the ripple's median 7.1 minus its 5th percentile 7.0, twice, above the median
-        assert!(close(rows[9], 7.1 + 2.0 * 0.1 + 0.5 * f64::from(stats.spread), 1e-5), "{}", rows[9]);
+        assert!(
+            close(
+                rows[9],
+                7.1 + 2.0 * 0.1 + 0.5 * f64::from(stats.spread),
+                1e-5
+            ),
+            "{}",
+            rows[9]
+        );
         for (k, &t) in rows.iter().enumerate() {
             if k != 5 && k != 9 {
                 assert_eq!(t, f32::NEG_INFINITY, "row {k}");

@@ -424,7 +424,18 @@ mod tests {
             assert_eq!(orient(&mut s, ax, 2.0), (ax, false));
             // deeper towards the low end (only the band's samples count: the middle is
             // deeper still)
-            let mut s = samples(40, |t| if (10.0..30.0).contains(&t) { 900.0 } else { 200.0 - t }, |_| 1.0, |_| edge);
+            let mut s = samples(
+                40,
+                |t| {
+                    if (10.0..30.0).contains(&t) {
+                        900.0
+                    } else {
+                        200.0 - t
+                    }
+                },
+                |_| 1.0,
+                |_| edge,
+            );
             assert_eq!(orient(&mut s, ax, 2.0), (-ax, false));
         }
     }
@@ -449,7 +460,12 @@ mod tests {
     fn a_blurred_edge_sits_where_the_amplitude_integrates_to_the_level_behind() {
         // 30 dB behind the edge at 265, -30 dB beyond it; pixel 10, 1 unit per dB: slices 0..2
         // (beyond 270) are dark, 3..5 bright, the window 6 slices from the far end 300
-        let s = samples(301, |_| 0.0, |t| if t < 265.0 { 30.0 } else { -30.0 }, |_| false);
+        let s = samples(
+            301,
+            |_| 0.0,
+            |t| if t < 265.0 { 30.0 } else { -30.0 },
+            |_| false,
+        );
         let expect = 300.0 - 60.0 + 10.0 * (3.0 + 3.0 * 10f64.powf(-60.0 / 20.0));
         let got = tip_end(&s, 10.0, 6.02);
         assert!((got - expect).abs() < 1e-9, "{got} vs {expect}");
@@ -458,9 +474,19 @@ mod tests {
         let got2 = tip_end(&s2, 10.0, 12.04);
         assert!((got2 - expect).abs() < 1e-9, "{got2}");
         // a far end faded by less than 2 drops (12.04) is sharp: the far end
-        let s = samples(301, |_| 0.0, |t| if t < 265.0 { 30.0 } else { 30.0 - 12.03 }, |_| false);
+        let s = samples(
+            301,
+            |_| 0.0,
+            |t| if t < 265.0 { 30.0 } else { 30.0 - 12.03 },
+            |_| false,
+        );
         assert_eq!(tip_end(&s, 10.0, 6.02), 300.0);
-        let s = samples(301, |_| 0.0, |t| if t < 265.0 { 30.0 } else { 30.0 - 12.05 }, |_| false);
+        let s = samples(
+            301,
+            |_| 0.0,
+            |t| if t < 265.0 { 30.0 } else { 30.0 - 12.05 },
+            |_| false,
+        );
         assert!(tip_end(&s, 10.0, 6.02) < 300.0);
     }
 
@@ -470,7 +496,15 @@ mod tests {
         let s = samples(
             301,
             |_| 0.0,
-            |t| if t > 290.0 { -30.0 } else if t > 280.0 { 70.0 } else { 30.0 },
+            |t| {
+                if t > 290.0 {
+                    -30.0
+                } else if t > 280.0 {
+                    70.0
+                } else {
+                    30.0
+                }
+            },
             |_| false,
         );
         let expect = 300.0 - 60.0 + 10.0 * (10f64.powf(-3.0) + 2.0 + 4.0);
@@ -508,7 +542,16 @@ mod tests {
                 ..TipOptions::default()
             };
             let err = levels(&view, &opts).unwrap_err();
-            assert!(matches!(err, OctError::Value { name: "threshold", .. }), "{err}");
+            assert!(
+                matches!(
+                    err,
+                    OctError::Value {
+                        name: "threshold",
+                        ..
+                    }
+                ),
+                "{err}"
+            );
         }
         // a given threshold is used as it is, even above every sample
         let opts = TipOptions {
@@ -526,6 +569,9 @@ mod tests {
         // ... unless it holds an invalid sample
         v[77] = f32::INFINITY;
         let view = VolumeView::c_order(&v, [16, 16, 16], [8.0, 8.0, 4.0]).unwrap();
-        assert!(matches!(levels(&view, &TipOptions::default()), Err(OctError::Value { name: "volume", .. })));
+        assert!(matches!(
+            levels(&view, &TipOptions::default()),
+            Err(OctError::Value { name: "volume", .. })
+        ));
     }
 }

@@ -96,3 +96,71 @@ impl Tissue {
         (-2.0 * self.attenuation_per_um * depth_um.max(0.0)).exp()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const T: Tissue = Tissue {
+        surface_um: 600.0,
+        curvature_radius_um: 12_000.0,
+        rpe_intensity: 4.0,
+        attenuation_per_um: 1e-3,
+    };
+
+    #[test]
+    fn the_fundus_rises_towards_the_objective_away_from_the_centre() {
+        assert_eq!(T.surface_at(100.0, 200.0, 100.0, 200.0), 600.0);
+        // 3 mm by 4 mm off centre: rho^2 / 2R = 25e6 / 24e3
+        let z = T.surface_at(3100.0, -3800.0, 100.0, 200.0);
+        assert!((z - (600.0 - 25e6 / 24e3)).abs() < 1e-9, "{z}");
+        let flat = Tissue {
+            curvature_radius_um: f64::INFINITY,
+            ..T
+        };
+        assert_eq!(flat.surface_at(3100.0, -3800.0, 100.0, 200.0), 600.0);
+    }
+
+    #[test]
+    fn each_band_has_its_reflectivity_from_its_top_to_just_above_its_bottom() {
+        let clear = Tissue {
+            attenuation_per_um: 0.0,
+            ..T
+        };
+        let mut top = 0.0;
+        for (k, &(bottom, refl)) in BANDS.iter().enumerate() {
+            let inside = if bottom.is_finite() {
+                [top, bottom - 1e-9]
+            } else {
+                [top, 1e6]
+            };
+            for d in inside {
+                assert_eq!(clear.intensity(d), 4.0 * refl, "band {k} at {d}");
+                assert_eq!(
+                    clear.intensity_attenuated(d, 0.5),
+                    2.0 * refl,
+                    "band {k} at {d}"
+                );
+                assert_eq!(clear.band_from(d, 0), k, "band {k} at {d}");
+                assert_eq!(clear.band_intensity(k, 0.5), 2.0 * refl);
+            }
+            top = bottom;
+        }
+        assert_eq!(clear.intensity(-1e-9), 0.0);
+        assert_eq!(clear.intensity_attenuated(-1e-9, 1.0), 0.0);
+        assert_eq!(clear.band_intensity(99, 1.0), 4.0 * 0.25);
+        // the walk goes on from where it is, never back
+        assert_eq!(clear.band_from(10.0, 5), 5);
+        assert_eq!(clear.band_from(1e9, 3), BANDS.len() - 1);
+    }
+
+    #[test]
+    fn light_pays_the_round_trip_through_the_tissue_above() {
+        assert_eq!(T.transmission(-50.0), 1.0);
+        assert!((T.transmission(250.0) - (-0.5f64).exp()).abs() < 1e-15);
+        // the RPE at 290 um: 4 x 1.0 x exp(-2 mu d)
+        let i = T.intensity(290.0);
+        assert!((i - 4.0 * (-0.58f64).exp()).abs() < 1e-12, "{i}");
+        assert!((T.intensity_attenuated(290.0, T.transmission(290.0)) - i).abs() < 1e-12);
+    }
+}

@@ -293,11 +293,18 @@ mod tests {
             let len = 2 * strides[0] + 3 * strides[1] + 4 * strides[2] + 1;
             let v = laid_out(strides, len);
             let view = VolumeView::new(&v, [3, 4, 5], strides, VOX).unwrap();
-            assert_eq!((view.shape(), view.voxel_um(), view.n_ascans()), ([3, 4, 5], VOX, 12));
+            assert_eq!(
+                (view.shape(), view.voxel_um(), view.n_ascans()),
+                ([3, 4, 5], VOX, 12)
+            );
             let mut scratch = Vec::new();
             for i in 0..3 {
                 for j in 0..4 {
-                    assert_eq!(view.ascan(i, j, &mut scratch), &column(i, j)[..], "{strides:?} ({i}, {j})");
+                    assert_eq!(
+                        view.ascan(i, j, &mut scratch),
+                        &column(i, j)[..],
+                        "{strides:?} ({i}, {j})"
+                    );
                     match view.raw_ascan(i, j) {
                         Some(Samples::F32(c)) => assert!(strides[2] == 1 && c == &column(i, j)[..]),
                         None => assert_ne!(strides[2], 1),
@@ -306,8 +313,14 @@ mod tests {
                 }
             }
             assert_eq!(view.z_contiguous(), strides[2] == 1);
-            assert_eq!(view.fast_lateral_axis(), usize::from(strides[1] < strides[0]));
-            assert!(view.is_float() && view.all_finite() && !view.has_invalid(), "{strides:?}");
+            assert_eq!(
+                view.fast_lateral_axis(),
+                usize::from(strides[1] < strides[0])
+            );
+            assert!(
+                view.is_float() && view.all_finite() && !view.has_invalid(),
+                "{strides:?}"
+            );
         }
     }
 
@@ -335,11 +348,17 @@ mod tests {
         assert_eq!(a.ascan(2, 1, &mut scratch), &[45.0, 46.0, 47.0, 48.0, 49.0]);
         assert!(matches!(a.raw_ascan(2, 1), Some(Samples::U8(c)) if c == &v8[45..50]));
         let b = VolumeView::c_order_of(Samples::U16(&v16), [3, 4, 5], VOX).unwrap();
-        assert_eq!(b.ascan(0, 3, &mut scratch), &[1015.0, 1016.0, 1017.0, 1018.0, 1019.0]);
+        assert_eq!(
+            b.ascan(0, 3, &mut scratch),
+            &[1015.0, 1016.0, 1017.0, 1018.0, 1019.0]
+        );
         assert!(matches!(b.raw_ascan(0, 3), Some(Samples::U16(c)) if c == &v16[15..20]));
         // integers strided: gathered and converted
         let c = VolumeView::of(Samples::U16(&v16), [3, 4, 5], [1, 3, 12], VOX).unwrap();
-        assert_eq!(c.ascan(1, 1, &mut scratch), &[1004.0, 1016.0, 1028.0, 1040.0, 1052.0]);
+        assert_eq!(
+            c.ascan(1, 1, &mut scratch),
+            &[1004.0, 1016.0, 1028.0, 1040.0, 1052.0]
+        );
         let mut out = Vec::new();
         c.gather_tile(0, 0, 2, &mut out);
         assert_eq!(&out[5..], &[1001.0, 1013.0, 1025.0, 1037.0, 1049.0]);
@@ -352,13 +371,19 @@ mod tests {
 
     #[test]
     fn nan_and_plus_infinity_are_invalid_and_minus_infinity_is_not() {
-        for (bad, invalid) in [(f32::NAN, true), (f32::INFINITY, true), (f32::NEG_INFINITY, false)] {
+        for (bad, invalid) in [
+            (f32::NAN, true),
+            (f32::INFINITY, true),
+            (f32::NEG_INFINITY, false),
+        ] {
             // the buffer exactly the volume, and a padded buffer whose padding is NaN
             for strides in [[20, 5, 1], [28, 7, 1]] {
                 let len = 2 * strides[0] + 3 * strides[1] + 5;
                 let mut v = laid_out(strides, len);
                 if len == 60 {
-                    assert!(!VolumeView::new(&v, [3, 4, 5], strides, VOX).unwrap().has_invalid());
+                    assert!(!VolumeView::new(&v, [3, 4, 5], strides, VOX)
+                        .unwrap()
+                        .has_invalid());
                 }
                 v[strides[0] + 2 * strides[1] + 3] = bad;
                 let view = VolumeView::new(&v, [3, 4, 5], strides, VOX).unwrap();
@@ -377,11 +402,28 @@ mod tests {
         let v = vec![0.0f32; 60];
         for shape in [[0, 4, 5], [3, 0, 5], [3, 4, 0]] {
             let err = VolumeView::c_order(&v, shape, VOX).unwrap_err();
-            assert!(matches!(err, OctError::Shape { name: "volume", .. }), "{err}");
+            assert!(
+                matches!(err, OctError::Shape { name: "volume", .. }),
+                "{err}"
+            );
         }
-        for vox in [[0.0, 9.0, 4.0], [8.0, f64::NAN, 4.0], [8.0, 9.0, f64::INFINITY], [8.0, 9.0, -4.0]] {
+        for vox in [
+            [0.0, 9.0, 4.0],
+            [8.0, f64::NAN, 4.0],
+            [8.0, 9.0, f64::INFINITY],
+            [8.0, 9.0, -4.0],
+        ] {
             let err = VolumeView::c_order(&v, [3, 4, 5], vox).unwrap_err();
-            assert!(matches!(err, OctError::Value { name: "voxel_um", .. }), "{err}");
+            assert!(
+                matches!(
+                    err,
+                    OctError::Value {
+                        name: "voxel_um",
+                        ..
+                    }
+                ),
+                "{err}"
+            );
         }
         assert!(VolumeView::c_order(&v, [3, 4, 5], VOX).is_ok());
         assert!(VolumeView::c_order(&v[..59], [3, 4, 5], VOX).is_err());
