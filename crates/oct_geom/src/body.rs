@@ -542,6 +542,18 @@ mod tests {
             }
         }
         assert!(find_tool(&c, &G).unwrap_err().contains("form 1 layer(s)"));
+        // bands 3 A-scans wide across the field, either way (15 % of the field): narrow, not
+        // sheets
+        for along_y in [true, false] {
+            let mut c = empty();
+            for k in 0..20 {
+                for w in 8..11 {
+                    let (i, j) = if along_y { (w, k) } else { (k, w) };
+                    put(&mut c, i, j, 100.0, true);
+                }
+            }
+            assert_eq!(find_tool(&c, &G).unwrap().0.members.len(), 60);
+        }
         // a diagonal line across the field: elongated, a tool
         let mut c = empty();
         for k in 0..20 {
