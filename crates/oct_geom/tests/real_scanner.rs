@@ -89,7 +89,7 @@ fn eight_bit_volumes_are_read_as_they_are() {
     let q = quantize_u8(&db, -10.0, 55.0);
     let view = VolumeView::c_order_of(Samples::U8(&q), SHAPE, VOX).unwrap();
     let t = extract_tip(&view, &KNOWN).unwrap();
-    // achieved: ~4 µm
+    // achieved: 10.1 µm
     assert!(dist(t.tip_um, n.tip_um) < 15.0, "{:?}", t.tip_um);
 }
 
