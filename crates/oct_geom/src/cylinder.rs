@@ -553,6 +553,38 @@ mod tests {
     }
 
     #[test]
+    fn the_least_median_circle_passes_through_the_inliers_whatever_the_outliers() {
+        // 60 points on a circle of radius 7 about (3, -2), at heights along z; the first and
+        // every third point after it far off (a third of the points)
+        let pts: Vec<Vector3<f64>> = (0..60)
+            .map(|k| {
+                let phi = 0.1 * k as f64;
+                let r = if k % 3 == 0 {
+                    7.0 + 5.0 + k as f64 * 0.1
+                } else {
+                    7.0
+                };
+                Vector3::new(3.0 + r * phi.cos(), -2.0 + r * phi.sin(), 0.5 * k as f64)
+            })
+            .collect();
+        let centroid = pts.iter().sum::<Vector3<f64>>() / 60.0;
+        let (score, s) = circle_start(&pts, Vector3::z(), centroid).unwrap();
+        assert!(score < 1e-9, "{score}");
+        assert!((s.r - 7.0).abs() < 1e-9, "{}", s.r);
+        assert!(
+            (s.c.x - 3.0).abs() < 1e-9 && (s.c.y + 2.0).abs() < 1e-9,
+            "{}",
+            s.c
+        );
+        assert_eq!(s.a, Vector3::z());
+        // points all on one line across the axis give no circle
+        let line: Vec<Vector3<f64>> = (0..10)
+            .map(|k| Vector3::new(k as f64, 0.0, k as f64))
+            .collect();
+        assert!(circle_start(&line, Vector3::z(), Vector3::zeros()).is_none());
+    }
+
+    #[test]
     fn coverage_is_360_minus_the_largest_gap_across_the_wrap() {
         assert_eq!(coverage_deg(&mut []), 0.0);
         assert_eq!(coverage_deg(&mut [1.0]), 0.0);

@@ -85,3 +85,89 @@ pub fn register(src: &[[f64; 3]], dst: &[[f64; 3]]) -> Result<Rigid> {
 pub fn register_oct_to_robot(points_um: &[[f64; 3]], points_mm: &[[f64; 3]]) -> Result<Rigid> {
     register_scaled(points_um, points_mm, 1e-3)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SRC: [[f64; 3]; 4] = [
+        [0.0, 0.0, 0.0],
+        [10.0, 0.0, 0.0],
+        [0.0, 20.0, 0.0],
+        [0.0, 0.0, 30.0],
+    ];
+
+    #[test]
+    fn three_points_spanning_a_plane_are_enough() {
+        let r = Matrix3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+        let t = Vector3::new(1.0, 2.0, 3.0);
+        let dst: Vec<[f64; 3]> = SRC[..3]
+            .iter()
+            .map(|p| (r * Vector3::from(*p) + t).into())
+            .collect();
+        let reg = register(&SRC[..3], &dst).unwrap();
+        assert!((reg.rotation - r).norm() < 1e-12 && (reg.translation - t).norm() < 1e-12);
+        let err = register(&SRC[..2], &dst[..2]).unwrap_err();
+        assert!(matches!(err, OctError::Shape { name: "src", .. }), "{err}");
+    }
+
+    #[test]
+    fn the_rms_is_that_of_the_residuals_left() {
+        // the four points moved by +-1 along z alternately: no rigid motion undoes it
+        let dst: Vec<[f64; 3]> = SRC
+            .iter()
+            .enumerate()
+            .map(|(k, p)| [p[0], p[1], p[2] + if k % 2 == 0 { 1.0 } else { -1.0 }])
+            .collect();
+        let reg = register(&SRC, &dst).unwrap();
+        let sq: f64 = SRC
+            .iter()
+            .zip(&dst)
+            .map(|(s, d)| {
+                (reg.rotation * Vector3::from(*s) + reg.translation - Vector3::from(*d))
+                    .norm_squared()
+            })
+            .sum();
+        assert!((reg.rms - (sq / 4.0).sqrt()).abs() < 1e-12, "{}", reg.rms);
+        assert!(reg.rms > 0.1 && reg.rms < 1.0, "{}", reg.rms);
+        // a small turn of the answer only makes it worse
+        let nudge = nalgebra::Rotation3::from_euler_angles(1e-3, -1e-3, 1e-3).into_inner();
+        let worse: f64 = SRC
+            .iter()
+            .zip(&dst)
+            .map(|(s, d)| {
+                (nudge * reg.rotation * Vector3::from(*s) + reg.translation - Vector3::from(*d))
+                    .norm_squared()
+            })
+            .sum();
+        assert!(worse > sq);
+    }
+
+    #[test]
+    fn a_scale_applies_to_the_source_before_the_fit() {
+        let dst: Vec<[f64; 3]> = SRC
+            .iter()
+            .map(|p| [p[0] * 1e-3 + 5.0, p[1] * 1e-3, p[2] * 1e-3 - 2.0])
+            .collect();
+        let reg = register_scaled(&SRC, &dst, 1e-3).unwrap();
+        assert!((reg.rotation - Matrix3::identity()).norm() < 1e-9);
+        assert!((reg.translation - Vector3::new(5.0, 0.0, -2.0)).norm() < 1e-12 && reg.rms < 1e-12);
+    }
+
+    #[test]
+    fn bad_point_sets_are_refused_by_name() {
+        let mut dst = SRC.to_vec();
+        dst[2][1] = f64::NAN;
+        let err = register(&SRC, &dst).unwrap_err();
+        assert!(matches!(err, OctError::Value { name: "dst", .. }), "{err}");
+        let err = register(&SRC, &SRC[..3]).unwrap_err();
+        assert!(matches!(err, OctError::Shape { name: "dst", .. }), "{err}");
+        assert!(
+            err.to_string().contains("as many points as src (4)"),
+            "{err}"
+        );
+        let same = [[1.0, 2.0, 3.0]; 4];
+        let err = register(&same, &SRC).unwrap_err();
+        assert!(err.to_string().contains("collinear or coincident"), "{err}");
+    }
+}
