@@ -461,6 +461,8 @@ mod tests {
         assert_eq!(quarter_level(&col), 5.0);
         let col = [9u8, 1, 7, 3, 5, 2, 8];
         assert_eq!(quarter_level(&col), 5.0);
+        let col = [900u16, 100, 700, 300, 500, 200, 800];
+        assert_eq!(quarter_level(&col), 500.0);
         // fewer than four: the largest
         assert_eq!(quarter_level(&[5.0f32, 1.0, 3.0]), 5.0);
         assert_eq!(quarter_level::<f32>(&[]), f32::NEG_INFINITY);
@@ -640,6 +642,70 @@ mod tests {
         assert!((c[0].unwrap().z_um - 120.0).abs() < 1e-9, "{c:?}");
         col[30] = 4.59;
         assert_eq!(run(&col, &rows, 250), [None; MAX_CANDIDATES]);
+    }
+
+    #[test]
+    fn every_layout_finds_each_ascans_echo_at_its_own_index() {
+        // 5 x 3 A-scans of 40 samples, A-scan (i, j) with an echo at row 8 + 4 i + 2 j + 0.3
+        let (nx, ny, nz) = (5, 3, 40);
+        let depth = |i: usize, j: usize| 8.0 + 4.0 * i as f64 + 2.0 * j as f64 + 0.3;
+        let mut c_order = vec![0.0f32; nx * ny * nz];
+        let mut x_fast = vec![0.0f32; nx * ny * nz];
+        let mut y_fast = vec![0.0f32; nx * ny * nz];
+        for i in 0..nx {
+            for j in 0..ny {
+                let mut col = vec![0.0f32; nz];
+                add(&mut col, depth(i, j), 10.0);
+                for (k, &v) in col.iter().enumerate() {
+                    c_order[(i * ny + j) * nz + k] = v;
+                    x_fast[i + nx * (j + ny * k)] = v;
+                    y_fast[j + ny * (i + nx * k)] = v;
+                }
+            }
+        }
+        let rows = vec![f32::NEG_INFINITY; nz];
+        let lv = Levels {
+            stats: &STATS,
+            rows: &rows,
+            threshold: STATS.threshold,
+        };
+        let u8s: Vec<u8> = c_order.iter().map(|&v| v as u8).collect();
+        let views = [
+            VolumeView::c_order(&c_order, [nx, ny, nz], [8.0, 8.0, 4.0]).unwrap(),
+            VolumeView::new(&x_fast, [nx, ny, nz], [1, nx, nx * ny], [8.0, 8.0, 4.0]).unwrap(),
+            VolumeView::new(&y_fast, [nx, ny, nz], [ny, 1, nx * ny], [8.0, 8.0, 4.0]).unwrap(),
+        ];
+        for (v, view) in views.iter().enumerate() {
+            let out = find_echoes(view, &lv).unwrap();
+            assert_eq!(out.len(), nx * ny);
+            for i in 0..nx {
+                for j in 0..ny {
+                    let e = out[i * ny + j][0].unwrap();
+                    assert!(
+                        (e.z_um - 4.0 * depth(i, j)).abs() < 1e-3,
+                        "view {v} ({i}, {j}): {e:?}"
+                    );
+                }
+            }
+        }
+        // 8-bit samples: each A-scan's echo within the rounding of its samples
+        let view =
+            VolumeView::c_order_of(Samples::U8(&u8s), [nx, ny, nz], [8.0, 8.0, 4.0]).unwrap();
+        let out = find_echoes(&view, &lv).unwrap();
+        for i in 0..nx {
+            for j in 0..ny {
+                let e = out[i * ny + j][0].unwrap();
+                assert!(
+                    (e.z_um - 4.0 * depth(i, j)).abs() < 1.0,
+                    "u8 ({i}, {j}): {e:?}"
+                );
+            }
+        }
+        // a NaN anywhere: no candidates at all
+        let mut bad = x_fast.clone();
+        bad[77] = f32::NAN;
+        let view = VolumeView::new(&bad, [nx, ny, nz], [1, nx, nx * ny], [8.0, 8.0, 4.0]).unwrap();
+        assert!(find_echoes(&view, &lv).is_none());
     }
 
     #[test]
