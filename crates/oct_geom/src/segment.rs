@@ -709,6 +709,22 @@ mod tests {
     }
 
     #[test]
+    fn a_fourth_shadowed_echo_brighter_than_the_three_kept_displaces_the_dimmest() {
+        let mut col = vec![0.0f32; 80];
+        for (k0, peak) in [(10.0, 8.0), (25.0, 7.0), (40.0, 9.0), (55.0, 12.0)] {
+            add(&mut col, k0, peak);
+        }
+        let rows = vec![f32::NEG_INFINITY; 80];
+        let c = run(&col, &rows, 250);
+        let peaks: Vec<f32> = c.iter().map(|e| e.unwrap().peak).collect();
+        assert_eq!(peaks, [12.0, 9.0, 8.0]);
+        assert!(c.iter().all(|e| e.unwrap().shadow));
+        // a dimmer fourth one changes nothing
+        add(&mut col, 70.0, 5.0);
+        assert_eq!(run(&col, &rows, 250), c);
+    }
+
+    #[test]
     fn a_run_longer_than_the_longest_echo_is_skipped() {
         let mut col = vec![0.0f32; 64];
         col[10..16].fill(10.0);
