@@ -497,6 +497,23 @@ mod tests {
     }
 
     #[test]
+    fn about_the_target_number_of_ascans_is_sampled_in_either_layout() {
+        let v = vec![0.0f32; 64 * 64 * 4];
+        let c = VolumeView::c_order(&v, [64, 64, 4], [8.0, 8.0, 4.0]).unwrap();
+        let f = VolumeView::new(&v, [64, 64, 4], [1, 64, 4096], [8.0, 8.0, 4.0]).unwrap();
+        for (name, view) in [("C order", c), ("x fastest", f)] {
+            for target in [512, 2048] {
+                let (sample, n) = sample_ascans(&view, target);
+                assert_eq!(sample.len(), 4 * n);
+                assert!(
+                    target / 2 <= n && n <= 2 * target,
+                    "{name}: {n} A-scans for {target}"
+                );
+            }
+        }
+    }
+
+    #[test]
     fn a_row_with_under_8_finite_samples_has_no_threshold_of_its_own() {
         let mut v = dc_volume();
         // row 5 (the DC line) holds -inf but in 8 A-scans, then in 7
