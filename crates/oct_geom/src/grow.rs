@@ -236,6 +236,38 @@ mod tests {
     }
 
     #[test]
+    fn a_piece_before_the_tool_joins_within_ten_pixels_too() {
+        // the tool at the far end of the field (x = 140..190), the axis point beyond it so
+        // that every position along the axis is negative
+        let joined = |first: usize| {
+            let mut c = vec![[None; MAX_CANDIDATES]; G.nx * G.ny];
+            for i in 14..20 {
+                for j in [9, 10] {
+                    put(&mut c, i, j, top(j));
+                }
+            }
+            for i in first..first + 2 {
+                for j in [9, 10] {
+                    put(&mut c, i, j, top(j));
+                }
+            }
+            let (body, mut labels) = find_tool(&c, &G).unwrap();
+            let mut members = body.members.clone();
+            let mut cyl = cylinder();
+            cyl.point.x = 1000.0;
+            let surface = Surface {
+                cyl: &cyl,
+                up: -Vector3::z(),
+                tol_um: 2.0,
+            };
+            absorb(&c, &mut labels, &mut members, body.root, &surface, &G)
+        };
+        // a piece ending at x = 40 (100 um before the tool) joins; one ending at 30 does not
+        assert_eq!(joined(3), 4);
+        assert_eq!(joined(2), 0);
+    }
+
+    #[test]
     fn one_echo_joins_per_ascan_the_shallowest() {
         // two echoes in each A-scan of the piece, both within the tolerance
         let mut p = on_top(8..=9, &[9, 10]);
