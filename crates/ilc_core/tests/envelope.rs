@@ -4,6 +4,7 @@
 use ilc_core::rotation::rotation_from_rotvec;
 use ilc_core::row_fit::row_fit;
 use ilc_core::trust_region::{limit_step, TrustRegion};
+use ilc_core::IlcError;
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
 
@@ -149,4 +150,187 @@ fn a_zero_rotation_vector_is_the_identity_and_nan_is_an_error() {
         Matrix3::identity()
     );
     assert!(rotation_from_rotvec(&Vector3::new(f64::NAN, 0.0, 0.0)).is_err());
+}
+
+fn open_region() -> TrustRegion {
+    TrustRegion {
+        joint_min: [-0.5, -10.0, -10.0, -7.0],
+        joint_max: [0.5, 10.0, 10.0, 7.0],
+        max_step: [10.0, 10.0, 10.0],
+        max_tip_step_mm: 1.0,
+    }
+}
+
+#[test]
+fn each_joint_step_bound_scales_the_whole_step() {
+    let r = TrustRegion {
+        max_step: [0.1, 0.2, 0.4],
+        max_tip_step_mm: 100.0,
+        ..open_region()
+    };
+    let q = [0.1, -0.2, 0.3, 0.4];
+    for j in 0..3 {
+        let mut q_new = q;
+        q_new[j] += 0.8;
+        q_new[(j + 1) % 3] -= 0.01;
+        let s = limit_step(&q, &q_new, &Matrix3::identity(), &r);
+        let want = r.max_step[j] / 0.8;
+        assert!(
+            (s.scale - want).abs() < 1e-15,
+            "joint {j}: scale {}",
+            s.scale
+        );
+        assert!((s.q[j] - q[j] - r.max_step[j]).abs() < 1e-15);
+        let other = (j + 1) % 3;
+        assert!((s.q[other] - q[other] + 0.01 * want).abs() < 1e-15);
+        assert_eq!(s.q[3], q[3]);
+        assert!(!s.clipped);
+    }
+    // a step backwards is bounded the same way
+    let s = limit_step(&q, &[0.1, -0.2, -0.5, 0.4], &Matrix3::identity(), &r);
+    assert!((s.q[2] - (0.3 - 0.4)).abs() < 1e-15 && (s.scale - 0.5).abs() < 1e-15);
+}
+
+#[test]
+fn the_tip_bound_scales_a_step_before_the_limits_clip_it() {
+    // J = I, |dq| = 2√2 mm against a 1 mm tip bound: scaled by 1/(2√2) first, then q1 meets
+    // its limit 0.5; the clipped step's tip motion (0.866 mm) is inside the bound, so it stays
+    let r = open_region();
+    let q = [0.0, 0.0, 0.0, 0.3];
+    let s = limit_step(&q, &[2.0, 2.0, 0.0, 0.9], &Matrix3::identity(), &r);
+    let c = 0.5_f64.sqrt();
+    assert!((s.q[0] - 0.5).abs() < 1e-15, "{:?}", s.q);
+    assert!((s.q[1] - c).abs() < 1e-15 && s.q[2] == 0.0, "{:?}", s.q);
+    assert_eq!(s.q[3], 0.3, "the roll is never changed");
+    assert!(
+        (s.scale - 1.0 / (2.0 * 2.0_f64.sqrt())).abs() < 1e-15,
+        "{}",
+        s.scale
+    );
+    assert!(s.clipped);
+}
+
+#[test]
+fn a_clip_that_turns_the_step_is_scaled_again_to_the_tip_bound() {
+    // tip motion dq1 - dq2: (3, 2.5) predicts 0.5 mm, inside the bound, but the clip of q1 to
+    // 0.5 turns it into (0.5, 2.5), 2 mm: it is halved towards q
+    let r = open_region();
+    let j = Matrix3::new(1.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let s = limit_step(&[0.0; 4], &[3.0, 2.5, 0.0, 0.0], &j, &r);
+    assert!(
+        (s.q[0] - 0.25).abs() < 1e-15 && (s.q[1] - 1.25).abs() < 1e-15,
+        "{:?}",
+        s.q
+    );
+    assert_eq!(s.q[2], 0.0);
+    assert!((s.scale - 0.5).abs() < 1e-15, "{}", s.scale);
+    assert!(s.clipped);
+    // the same step without the limit is left whole
+    let wide = TrustRegion {
+        joint_max: [10.0, 10.0, 10.0, 7.0],
+        ..r
+    };
+    let s = limit_step(&[0.0; 4], &[3.0, 2.5, 0.0, 0.0], &j, &wide);
+    assert_eq!(
+        (s.q, s.scale, s.clipped),
+        ([3.0, 2.5, 0.0, 0.0], 1.0, false)
+    );
+}
+
+#[test]
+fn a_start_outside_the_limits_is_brought_towards_them_within_the_tip_bound() {
+    // no step at all, but q3 starts 2 mm beyond its limit: with room in the tip bound the
+    // result is on the limit
+    let wide = TrustRegion {
+        max_tip_step_mm: 100.0,
+        ..open_region()
+    };
+    let q = [0.0, 0.0, 12.0, 0.0];
+    let s = limit_step(&q, &q, &Matrix3::identity(), &wide);
+    assert!(s.clipped);
+    assert_eq!(s.q, [0.0, 0.0, 10.0, 0.0]);
+    // a 1 mm tip bound moves it only half way: the tip bound wins over the limit
+    let s = limit_step(&q, &q, &Matrix3::identity(), &open_region());
+    assert!(s.clipped);
+    assert_eq!(s.q, [0.0, 0.0, 11.0, 0.0]);
+    assert_eq!(s.scale, 0.5);
+    // the roll is never changed, even out of its limits
+    let s = limit_step(
+        &[0.0, 0.0, 0.0, 8.0],
+        &[0.0, 0.0, 0.0, 8.0],
+        &Matrix3::identity(),
+        &wide,
+    );
+    assert!(s.clipped);
+    assert_eq!(s.q, [0.0, 0.0, 0.0, 8.0]);
+}
+
+#[test]
+fn validate_names_each_bound_and_its_boundary() {
+    assert!(open_region().validate().is_ok());
+    let unbounded = TrustRegion {
+        joint_min: [f64::NEG_INFINITY; 4],
+        joint_max: [f64::INFINITY; 4],
+        ..open_region()
+    };
+    assert!(unbounded.validate().is_ok());
+    for j in 0..4 {
+        for (lo, hi) in [(1.0, 1.0), (2.0, 1.0), (f64::NAN, 1.0), (0.0, f64::NAN)] {
+            let mut r = open_region();
+            r.joint_min[j] = lo;
+            r.joint_max[j] = hi;
+            let e = r.validate().unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    IlcError::Value {
+                        name: "joint_max",
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+            assert!(e.to_string().contains(&format!("joint {}", j + 1)), "{e}");
+        }
+    }
+    for j in 0..3 {
+        for bad in [0.0, -0.1, f64::INFINITY, f64::NAN] {
+            let mut r = open_region();
+            r.max_step[j] = bad;
+            let e = r.validate().unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    IlcError::Value {
+                        name: "max_step",
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+        }
+    }
+    for bad in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+        let r = TrustRegion {
+            max_tip_step_mm: bad,
+            ..open_region()
+        };
+        let e = r.validate().unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IlcError::Value {
+                    name: "max_tip_step_mm",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+    let tiny = TrustRegion {
+        max_step: [1e-300; 3],
+        max_tip_step_mm: 1e-300,
+        ..open_region()
+    };
+    assert!(tiny.validate().is_ok());
 }

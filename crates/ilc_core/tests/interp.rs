@@ -288,7 +288,11 @@ fn both_methods_match_the_tensor_product_of_their_one_dimensional_splines() {
     // non-uniform axes of 1, 2, 3 and 6 nodes: every branch of the slopes (ends, interior, a
     // single node) and every interval
     let depths: [&[f64]; 4] = [&[0.7], &[0.0, 0.8], &[0.0, 0.5, 1.25], &DEPTH];
-    let rolls: [&[f64]; 3] = [&[0.0, 0.4], &[-0.3, 0.1, 0.2, 0.9], &[0.0, 0.2, 0.5, 0.6, 1.1, 2.0]];
+    let rolls: [&[f64]; 3] = [
+        &[0.0, 0.4],
+        &[-0.3, 0.1, 0.2, 0.9],
+        &[0.0, 0.2, 0.5, 0.6, 1.1, 2.0],
+    ];
     let channels = 2;
     let mut worst: f64 = 0.0;
     for (a, depth) in depths.iter().enumerate() {
@@ -306,8 +310,7 @@ fn both_methods_match_the_tensor_product_of_their_one_dimensional_splines() {
                     for m in [Method::Bilinear, Method::Hermite] {
                         let got = eval(&t, d, r, m);
                         for (c, g) in got.iter().enumerate() {
-                            let want =
-                                tensor_reference(depth, roll, &values, c, channels, d, r, m);
+                            let want = tensor_reference(depth, roll, &values, c, channels, d, r, m);
                             worst = worst.max((g - want).abs());
                         }
                     }
@@ -344,7 +347,9 @@ fn a_table_reports_its_channels_and_checks_the_output_length() {
     let t = Table::new(a, b, 3, vec![1.0; 12]).unwrap();
     assert_eq!(t.channels(), 3);
     let mut short = [0.0; 2];
-    let e = t.eval_into(0.5, 0.5, Method::Bilinear, &mut short).unwrap_err();
+    let e = t
+        .eval_into(0.5, 0.5, Method::Bilinear, &mut short)
+        .unwrap_err();
     assert!(matches!(e, IlcError::Shape { name: "out", .. }), "{e}");
     let (a, b) = axes(vec![0.0, 1.0], vec![0.0, 1.0]);
     let e = Table::new(a, b, 0, vec![]).unwrap_err();
@@ -352,10 +357,23 @@ fn a_table_reports_its_channels_and_checks_the_output_length() {
     let (a, b) = axes(vec![0.0, 1.0], vec![0.0, 1.0]);
     let e = Table::new(a, b, 1, vec![0.0, 1.0, f64::INFINITY, 2.0]).unwrap_err();
     assert!(matches!(e, IlcError::Value { name: "table", .. }), "{e}");
-    let e = t.eval_many(&[0.5, 0.5], &[0.5], Method::Hermite).unwrap_err();
+    let e = t
+        .eval_many(&[0.5, 0.5], &[0.5], Method::Hermite)
+        .unwrap_err();
     assert!(matches!(e, IlcError::Shape { name: "roll", .. }), "{e}");
-    let e = t.eval_many(&[0.5, 1.5], &[0.5, 0.5], Method::Hermite).unwrap_err();
-    assert!(matches!(e, IlcError::OutOfRange { name: "depth_mm", .. }), "{e}");
+    let e = t
+        .eval_many(&[0.5, 1.5], &[0.5, 0.5], Method::Hermite)
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            IlcError::OutOfRange {
+                name: "depth_mm",
+                ..
+            }
+        ),
+        "{e}"
+    );
 }
 
 #[test]
@@ -367,7 +385,10 @@ fn an_axis_reports_its_nodes_name_and_range() {
     assert_eq!(a.name(), "depth_mm");
     assert_eq!(a.range(), (1.0, 5.0));
     let one = Axis::new("roll_rad", vec![-0.25]).unwrap();
-    assert_eq!((one.len(), one.is_empty(), one.range()), (1, false, (-0.25, -0.25)));
+    assert_eq!(
+        (one.len(), one.is_empty(), one.range()),
+        (1, false, (-0.25, -0.25))
+    );
 }
 
 #[test]
@@ -392,7 +413,16 @@ fn locate_finds_the_interval_and_its_local_coordinate() {
     assert!(matches!(one.locate(-0.2), Err(IlcError::OutOfRange { .. })));
     for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
         let e = a.locate(bad).unwrap_err();
-        assert!(matches!(e, IlcError::Value { name: "depth_mm", .. }), "{e}");
+        assert!(
+            matches!(
+                e,
+                IlcError::Value {
+                    name: "depth_mm",
+                    ..
+                }
+            ),
+            "{e}"
+        );
     }
 }
 
@@ -408,7 +438,11 @@ fn locate_clamps_within_a_billionth_of_the_span_and_refuses_beyond() {
     for x in [5.0 + 4.5e-9, 1.0 - 4.5e-9, 7.0, -1.0] {
         match a.locate(x) {
             Err(IlcError::OutOfRange {
-                name, value, lo, hi, ..
+                name,
+                value,
+                lo,
+                hi,
+                ..
             }) => assert_eq!((name, value, lo, hi), ("depth_mm", x, 1.0, 5.0)),
             other => panic!("{x}: expected out of range, got {other:?}"),
         }
@@ -423,12 +457,30 @@ fn locate_clamps_within_a_billionth_of_the_span_and_refuses_beyond() {
 #[test]
 fn bad_axes_name_the_axis_and_the_fault() {
     let e = Axis::new("depth_mm", vec![]).unwrap_err();
-    assert!(matches!(e, IlcError::Value { name: "depth_mm", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            IlcError::Value {
+                name: "depth_mm",
+                ..
+            }
+        ),
+        "{e}"
+    );
     for bad in [f64::NAN, f64::INFINITY] {
         let e = Axis::new("depth_mm", vec![0.0, bad]).unwrap_err();
         assert!(e.to_string().contains("finite"), "{e}");
     }
     let e = Axis::new("roll_rad", vec![0.0, 1.0, 1.0]).unwrap_err();
-    assert!(matches!(e, IlcError::Value { name: "roll_rad", .. }), "{e}");
+    assert!(
+        matches!(
+            e,
+            IlcError::Value {
+                name: "roll_rad",
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(Axis::new("roll_rad", vec![0.0, 1.0, 0.5]).is_err());
 }

@@ -4,7 +4,7 @@
 use ilc_core::broyden::{
     contraction, fit_jacobian_correction, update_grid_corrected, SecantCorrected, SecantPair,
 };
-use ilc_core::dls::{dls_inverse, DlsOptions};
+use ilc_core::dls::{dls_inverse, spectral_norm, DlsOptions};
 use ilc_core::error::Result;
 use ilc_core::kinematic_ilc::{central_jacobian3, update_grid, update_point, UpdateOptions};
 use ilc_core::{Chain, IlcError, IrissErrors, JacobianMethod, Step, TipModel, IRISS_HOME};
@@ -415,4 +415,178 @@ fn a_corrected_grid_update_runs_each_point_on_its_own_secant_model() {
         .unwrap_err()
         .to_string();
     assert!(msg.starts_with("correction"), "{msg}");
+}
+
+/// A rotation about a unit axis (Rodrigues), to build Jacobians with known singular vectors.
+fn turn(axis: [f64; 3], angle: f64) -> Matrix3<f64> {
+    *nalgebra::Rotation3::from_axis_angle(
+        &nalgebra::Unit::new_normalize(Vector3::from(axis)),
+        angle,
+    )
+    .matrix()
+}
+
+#[test]
+fn dls_inverse_is_the_damped_pseudo_inverse_of_the_singular_values() {
+    // J = U diag(3, 1, 1e-6) Vᵀ: condition 3e6 above the limit 1e4, so ε = 3e-4 and
+    // λ = λ_max √(1 − (1e-6/3e-4)²); J⁺_λ = V diag(σ/(σ² + λ²)) Uᵀ
+    let u = turn([1.0, 2.0, -0.5], 0.7);
+    let v = turn([-0.3, 0.4, 1.0], 1.9);
+    let s = [3.0, 1.0, 1e-6];
+    // the singular values listed out of order: the result must not depend on it
+    let j = u
+        * Matrix3::from_diagonal(&Vector3::new(s[1], s[2], s[0]))
+        * Matrix3::from_columns(&[v.column(1), v.column(2), v.column(0)]).transpose();
+    let u = Matrix3::from_columns(&[u.column(2), u.column(0), u.column(1)]);
+    let v = Matrix3::from_columns(&[v.column(0), v.column(1), v.column(2)]);
+    let opts = DlsOptions {
+        condition_limit: 1e4,
+        max_damping: 0.02,
+    };
+    let inv = dls_inverse(&j, &opts).unwrap();
+    let lam = 0.02 * (1.0 - (1e-6 / 3e-4_f64).powi(2)).sqrt();
+    assert!((inv.damping - lam).abs() < 1e-15, "damping {}", inv.damping);
+    assert!(
+        (inv.condition - 3e6).abs() < 1e-3,
+        "condition {}",
+        inv.condition
+    );
+    for k in 0..3 {
+        assert!(
+            (inv.singular_values[k] - s[k]).abs() < 1e-12,
+            "{}",
+            inv.singular_values
+        );
+    }
+    let gains = Vector3::from_fn(|k, _| s[k] / (s[k] * s[k] + lam * lam));
+    let want = v * Matrix3::from_diagonal(&gains) * u.transpose();
+    // achieved 2.0e-13 relative (the SVD rounding of the singular vectors)
+    let rel = (inv.inverse - want).norm() / want.norm();
+    assert!(
+        rel < 6e-13,
+        "relative error {rel}\n{}\n{}",
+        inv.inverse,
+        want
+    );
+}
+
+#[test]
+fn an_exactly_singular_jacobian_gets_the_full_damping() {
+    let j = Matrix3::new(2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
+    let opts = DlsOptions {
+        condition_limit: 100.0,
+        max_damping: 0.1,
+    };
+    let inv = dls_inverse(&j, &opts).unwrap();
+    assert_eq!(inv.condition, f64::INFINITY);
+    assert_eq!(inv.damping, 0.1);
+    assert_eq!(inv.singular_values, Vector3::new(2.0, 1.0, 0.0));
+    let want = Matrix3::new(2.0 / 4.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0 / 1.01);
+    assert!((inv.inverse - want).norm() < 1e-15, "{}", inv.inverse);
+    // the zero matrix: every direction lost, nothing to damp against (ε = 0): an error
+    assert!(matches!(
+        dls_inverse(&Matrix3::zeros(), &opts),
+        Err(IlcError::Numerical { .. })
+    ));
+}
+
+#[test]
+fn below_the_condition_limit_the_inverse_is_exact_and_undamped() {
+    // condition exactly 100 at a limit of 100: not above it, no damping
+    let j = Matrix3::new(0.0, 5.0, 0.0, -0.05, 0.0, 0.0, 0.0, 0.0, 1.0);
+    for limit in [100.0, 1e4] {
+        let opts = DlsOptions {
+            condition_limit: limit,
+            max_damping: 0.5,
+        };
+        let inv = dls_inverse(&j, &opts).unwrap();
+        assert_eq!(inv.damping, 0.0, "limit {limit}");
+        assert!((inv.condition - 100.0).abs() < 1e-12);
+        assert!((inv.inverse * j - Matrix3::identity()).norm() < 1e-14);
+    }
+    // just above the limit, a little damping
+    let opts = DlsOptions {
+        condition_limit: 99.0,
+        max_damping: 0.5,
+    };
+    let inv = dls_inverse(&j, &opts).unwrap();
+    let want = 0.5 * (1.0 - (0.05 / (5.0 / 99.0_f64)).powi(2)).sqrt();
+    assert!(
+        (inv.damping - want).abs() < 1e-15 && inv.damping > 0.0,
+        "{}",
+        inv.damping
+    );
+}
+
+#[test]
+fn dls_options_are_checked_by_name() {
+    assert!(DlsOptions::default().validate().is_ok());
+    let edge = DlsOptions {
+        condition_limit: 1.0,
+        max_damping: 0.0,
+    };
+    assert!(edge.validate().is_ok(), "1 and 0 are allowed");
+    let j = Matrix3::identity();
+    for bad in [0.999, 0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let o = DlsOptions {
+            condition_limit: bad,
+            ..DlsOptions::default()
+        };
+        let e = dls_inverse(&j, &o).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IlcError::Value {
+                    name: "condition_limit",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+        assert!(o.validate().is_err());
+    }
+    for bad in [-1e-9, f64::NAN, f64::INFINITY] {
+        let o = DlsOptions {
+            max_damping: bad,
+            ..DlsOptions::default()
+        };
+        let e = dls_inverse(&j, &o).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                IlcError::Value {
+                    name: "damping",
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+    let mut nan = Matrix3::identity();
+    nan[(1, 2)] = f64::NAN;
+    let e = dls_inverse(&nan, &DlsOptions::default()).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            IlcError::Value {
+                name: "jacobian",
+                ..
+            }
+        ),
+        "{e}"
+    );
+}
+
+#[test]
+fn the_spectral_norm_is_the_largest_singular_value() {
+    let u = turn([1.0, 0.0, 1.0], 0.4);
+    let v = turn([0.0, 1.0, 1.0], -1.1);
+    let a = u * Matrix3::from_diagonal(&Vector3::new(0.5, 7.0, 2.0)) * v.transpose();
+    assert!((spectral_norm(&a).unwrap() - 7.0).abs() < 1e-13);
+    assert_eq!(spectral_norm(&Matrix3::zeros()).unwrap(), 0.0);
+    assert!((spectral_norm(&(-Matrix3::identity() * 0.3)).unwrap() - 0.3).abs() < 1e-15);
+    let mut bad = Matrix3::identity();
+    bad[(0, 0)] = f64::INFINITY;
+    let e = spectral_norm(&bad).unwrap_err();
+    assert!(matches!(e, IlcError::Value { name: "matrix", .. }), "{e}");
 }
