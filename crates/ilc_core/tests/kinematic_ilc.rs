@@ -590,3 +590,480 @@ fn the_spectral_norm_is_the_largest_singular_value() {
     let e = spectral_norm(&bad).unwrap_err();
     assert!(matches!(e, IlcError::Value { name: "matrix", .. }), "{e}");
 }
+
+#[test]
+fn a_secant_corrected_model_adds_the_linear_correction_about_its_anchor() {
+    let base = linear_model();
+    let delta = Matrix3::new(0.3, -0.2, 0.05, 0.1, 0.4, -0.02, -0.6, 0.25, 0.7);
+    let anchor = Vector4::new(0.2, -0.1, 3.0, 0.5);
+    let m = SecantCorrected {
+        base: &base,
+        anchor,
+        delta,
+    };
+    let q = Vector4::new(0.05, 0.3, 4.5, -1.0);
+    let d = Vector3::new(0.05 - 0.2, 0.3 + 0.1, 4.5 - 3.0);
+    let want = base.a * q.xyz() + base.b + delta * d;
+    assert!((m.tip(&q).unwrap() - want).norm() < 1e-14);
+    assert!((m.tip(&anchor).unwrap() - base.tip(&anchor).unwrap()).norm() < 1e-14);
+    assert_eq!(
+        m.jacobian3(&q, &JacobianMethod::Analytic).unwrap(),
+        base.a + delta
+    );
+    assert_eq!(m.analytic_jacobian3(&q).unwrap(), base.a + delta);
+    let c = m
+        .jacobian3(&q, &JacobianMethod::Central(Step::Uniform(0.1)))
+        .unwrap();
+    // a linear model: the central difference is exact up to rounding (achieved 6.6e-15)
+    assert!((c - (base.a + delta)).norm() < 2e-14, "{c}");
+}
+
+#[test]
+fn one_secant_pair_gives_the_closed_form_ridge_update() {
+    // B = μI + w(q̃q̃ᵀ + cI) has q̃ as an eigenvector, so Δ = w ρ (S q̃)ᵀ / (μ + w c + w |q̃|²)
+    let dq = Vector3::new(0.02, -0.01, 0.3);
+    let rho = Vector3::new(0.05, -0.03, 0.01);
+    let scale = Vector3::new(12.0, 9.0, 1.5);
+    let (w, mu, c) = (2.5, 0.01, 0.003);
+    let d = fit_jacobian_correction(
+        &[SecantPair {
+            dq,
+            residual_mm: rho,
+        }],
+        &[w],
+        &scale,
+        mu,
+        c,
+    )
+    .unwrap();
+    let qs = dq.component_mul(&scale);
+    let want =
+        rho * qs.component_mul(&scale).transpose() * (w / (mu + w * c + w * qs.norm_squared()));
+    // achieved 2.0e-15 (rounding)
+    assert!((d - want).norm() < 6e-15, "{d}\n{want}");
+}
+
+/// The multi-secant problem solved independently: per row of Δ̃ the stacked least-squares
+/// system [√w_p q̃_pᵀ; √(μ + c Σw) I] d = [√w_p ρ_p; 0], by SVD.
+fn ridge_reference(
+    pairs: &[SecantPair],
+    weights: &[f64],
+    scale: &Vector3<f64>,
+    mu: f64,
+    c: f64,
+) -> Matrix3<f64> {
+    let n = pairs.len();
+    let wsum: f64 = weights.iter().sum();
+    let mut a = nalgebra::DMatrix::zeros(n + 3, 3);
+    for (p, (pair, w)) in pairs.iter().zip(weights).enumerate() {
+        let qs = pair.dq.component_mul(scale);
+        for k in 0..3 {
+            a[(p, k)] = w.sqrt() * qs[k];
+        }
+    }
+    for k in 0..3 {
+        a[(n + k, k)] = (mu + c * wsum).sqrt();
+    }
+    let svd = a.svd(true, true);
+    let mut out = Matrix3::zeros();
+    for row in 0..3 {
+        let mut b = nalgebra::DVector::zeros(n + 3);
+        for (p, (pair, w)) in pairs.iter().zip(weights).enumerate() {
+            b[p] = w.sqrt() * pair.residual_mm[row];
+        }
+        let d = svd.solve(&b, 1e-14).unwrap();
+        for k in 0..3 {
+            out[(row, k)] = d[k] * scale[k];
+        }
+    }
+    out
+}
+
+fn some_pairs() -> Vec<SecantPair> {
+    (0..5)
+        .map(|k| {
+            let t = k as f64;
+            SecantPair {
+                dq: Vector3::new(
+                    0.01 * (t + 1.0).sin(),
+                    0.02 * (2.0 * t).cos(),
+                    0.3 * (t - 2.0),
+                ),
+                residual_mm: Vector3::new(0.03 * t.cos(), -0.02 * (t + 0.5).sin(), 0.01 * t),
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn weighted_secant_pairs_solve_the_regularised_least_squares_problem() {
+    let pairs = some_pairs();
+    let weights = [1.0, 0.5, 2.0, 0.0, 0.25];
+    let scale = Vector3::new(10.0, 14.0, 1.2);
+    let d = fit_jacobian_correction(&pairs, &weights, &scale, 1e-3, 2e-4).unwrap();
+    let want = ridge_reference(&pairs, &weights, &scale, 1e-3, 2e-4);
+    // achieved 4.7e-15 relative
+    assert!((d - want).norm() < 1.5e-14 * want.norm(), "{d}\n{want}");
+    // a pair of weight 0 counts for nothing, whatever it holds
+    let mut other = pairs.clone();
+    other[3].residual_mm = Vector3::new(5.0, -7.0, 1e3);
+    let d2 = fit_jacobian_correction(&other, &weights, &scale, 1e-3, 2e-4).unwrap();
+    assert_eq!(d, d2);
+    // the excitation floor shrinks the correction
+    let floored = fit_jacobian_correction(&pairs, &weights, &scale, 1e-3, 0.5).unwrap();
+    assert!(
+        floored.norm() < 0.5 * d.norm(),
+        "{} vs {}",
+        floored.norm(),
+        d.norm()
+    );
+}
+
+#[test]
+fn per_point_fits_use_their_own_row_of_weights() {
+    let pairs = some_pairs();
+    let scale = Vector3::new(10.0, 14.0, 1.2);
+    let rows = [
+        [1.0, 0.0, 0.0, 2.0, 0.5],
+        [0.0, 1.0, 1.0, 0.0, 0.0],
+        [0.3, 0.3, 0.3, 0.3, 3.0],
+    ];
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    let all =
+        ilc_core::broyden::fit_jacobian_corrections(3, &pairs, &flat, &scale, 1e-3, 1e-4).unwrap();
+    assert_eq!(all.len(), 3);
+    for (g, row) in rows.iter().enumerate() {
+        let one = fit_jacobian_correction(&pairs, row, &scale, 1e-3, 1e-4).unwrap();
+        assert_eq!(all[g], one, "point {g}");
+    }
+    assert_ne!(all[0], all[1]);
+    let e = ilc_core::broyden::fit_jacobian_corrections(3, &pairs, &flat[1..], &scale, 1e-3, 0.0)
+        .unwrap_err();
+    assert!(
+        matches!(
+            e,
+            IlcError::Shape {
+                name: "weights",
+                ..
+            }
+        ),
+        "{e}"
+    );
+    let none =
+        ilc_core::broyden::fit_jacobian_corrections(0, &pairs, &[], &scale, 1e-3, 0.0).unwrap();
+    assert!(none.is_empty());
+}
+
+#[test]
+fn secant_fit_arguments_are_checked_by_name() {
+    let pairs = some_pairs();
+    let w = [1.0; 5];
+    let s = Vector3::new(10.0, 10.0, 1.0);
+    let name = |r: Result<Matrix3<f64>>| match r {
+        Err(IlcError::Value { name, .. }) => name,
+        other => panic!("expected a value error, got {other:?}"),
+    };
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert_eq!(
+            name(fit_jacobian_correction(&pairs, &w, &s, bad, 0.0)),
+            "regularization_mm2"
+        );
+    }
+    for bad in [-1e-9, f64::NAN, f64::INFINITY] {
+        assert_eq!(
+            name(fit_jacobian_correction(&pairs, &w, &s, 1e-3, bad)),
+            "excitation_floor_mm2"
+        );
+    }
+    for k in 0..3 {
+        for bad in [0.0, -2.0, f64::NAN, f64::INFINITY] {
+            let mut sb = s;
+            sb[k] = bad;
+            assert_eq!(
+                name(fit_jacobian_correction(&pairs, &w, &sb, 1e-3, 0.0)),
+                "scale"
+            );
+        }
+    }
+    for bad in [-0.5, f64::NAN, f64::INFINITY] {
+        let mut wb = w;
+        wb[2] = bad;
+        assert_eq!(
+            name(fit_jacobian_correction(&pairs, &wb, &s, 1e-3, 0.0)),
+            "weights"
+        );
+    }
+    // a non-finite pair is an error even at weight 0
+    for field in 0..2 {
+        let mut pb = pairs.clone();
+        if field == 0 {
+            pb[1].dq[2] = f64::NAN;
+        } else {
+            pb[1].residual_mm[0] = f64::INFINITY;
+        }
+        let mut wz = w;
+        wz[1] = 0.0;
+        assert_eq!(
+            name(fit_jacobian_correction(&pb, &wz, &s, 1e-3, 0.0)),
+            "pairs"
+        );
+    }
+    // the smallest valid arguments are accepted; no pairs gives no correction
+    assert!(fit_jacobian_correction(&pairs, &[0.0; 5], &s, 1e-300, 0.0).is_ok());
+    assert_eq!(
+        fit_jacobian_correction(&[], &[], &s, 1.0, 0.0).unwrap(),
+        Matrix3::zeros()
+    );
+}
+
+#[test]
+fn the_contraction_is_the_spectral_norm_of_the_error_map() {
+    // J* = 2I, L = 0.25 I: e_{k+1} = 0.5 e_k
+    let c = contraction(&(Matrix3::identity() * 2.0), &(Matrix3::identity() * 0.25)).unwrap();
+    assert!((c - 0.5).abs() < 1e-15);
+    // a map that leaves one direction alone and overshoots another
+    let j = Matrix3::from_diagonal(&Vector3::new(1.0, 3.0, 1.0));
+    let c = contraction(&j, &Matrix3::identity()).unwrap();
+    assert!((c - 2.0).abs() < 1e-14, "{c}");
+    let mut bad = Matrix3::identity();
+    bad[(2, 1)] = f64::NAN;
+    assert!(contraction(&bad, &Matrix3::identity()).is_err());
+}
+
+#[test]
+fn a_corrected_grid_update_checks_the_error_rows_and_the_options() {
+    let m = linear_model();
+    let q = [Vector4::new(0.0, 0.1, 2.0, 0.0); 2];
+    let e = [Vector3::new(0.1, 0.0, 0.0); 2];
+    let delta = [Matrix3::zeros(); 2];
+    let msg = update_grid_corrected(&m, &q, &e[..1], Some(&delta), &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with("error_mm"), "{msg}");
+    let bad = UpdateOptions {
+        tolerance_mm: 0.0,
+        ..Default::default()
+    };
+    let msg = update_grid_corrected(&m, &q, &e, Some(&delta), &bad)
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with("tolerance_mm"), "{msg}");
+    let up = update_grid_corrected(&m, &q, &e, Some(&delta), &Default::default()).unwrap();
+    assert_eq!(up.len(), 2);
+    let plain = update_grid(&m, &q, &e, &Default::default()).unwrap();
+    assert!((up[0].q - plain[0].q).norm() < 1e-15);
+}
+
+/// FK(q) = (q1³, q2 + q1, q3 − q2²): Newton with full steps overshoots from a small q1.
+struct Cube;
+impl TipModel for Cube {
+    fn tip(&self, q: &Vector4<f64>) -> Result<Vector3<f64>> {
+        Ok(Vector3::new(q[0].powi(3), q[1] + q[0], q[2] - q[1] * q[1]))
+    }
+    fn analytic_jacobian3(&self, q: &Vector4<f64>) -> Result<Matrix3<f64>> {
+        Ok(Matrix3::new(
+            3.0 * q[0] * q[0],
+            0.0,
+            0.0,
+            1.0,
+            1.0,
+            0.0,
+            0.0,
+            -2.0 * q[1],
+            1.0,
+        ))
+    }
+}
+
+#[test]
+fn the_inner_loop_halves_steps_that_overshoot_and_converges_quadratically() {
+    // from q1 = 0.1 the full Newton step to q1³ = 1 lands at q1 ≈ 33: halving keeps it monotone
+    let q = Vector4::new(0.1, 0.2, 1.0, 0.4);
+    let target = Vector3::new(1.0, 1.5, 2.0);
+    let e = target - Cube.tip(&q).unwrap();
+    let opts = UpdateOptions {
+        method: JacobianMethod::Analytic,
+        ..Default::default()
+    };
+    let up = update_point(&Cube, &q, &e, &opts).unwrap();
+    assert!(up.converged, "residual {}", up.residual_mm);
+    assert!(up.residual_mm <= 1e-9);
+    assert!((Cube.tip(&up.q).unwrap() - target).norm() <= 1e-9);
+    assert!((up.q[0] - 1.0).abs() < 1e-9 && (up.q[1] - 0.5).abs() < 1e-9);
+    assert_eq!(up.q[3], 0.4);
+    assert_eq!(
+        up.dq,
+        Vector3::new(up.q[0] - 0.1, up.q[1] - 0.2, up.q[2] - 1.0)
+    );
+    // Newton's count from here (achieved 5: halved steps, then quadratic convergence); a
+    // stale Jacobian or no halving needs far more or never gets there
+    assert!(
+        up.inner_iterations >= 3 && up.inner_iterations <= 7,
+        "{} inner iterations",
+        up.inner_iterations
+    );
+    // the gain is α J⁻¹ at the start, its condition reported there
+    let j0 = Cube.analytic_jacobian3(&q).unwrap();
+    assert!((up.gain * j0 - Matrix3::identity()).norm() < 1e-12);
+    let s = j0.singular_values();
+    let cond = s.max() / s.min();
+    assert!(
+        (up.condition - cond).abs() < 1e-9 * cond,
+        "{} vs {cond}",
+        up.condition
+    );
+    assert_eq!(up.damping, 0.0);
+}
+
+#[test]
+fn a_capped_inner_loop_reports_that_it_did_not_converge() {
+    let q = Vector4::new(0.1, 0.2, 1.0, 0.4);
+    let e = Vector3::new(1.0, 1.5, 2.0) - Cube.tip(&q).unwrap();
+    let opts = UpdateOptions {
+        method: JacobianMethod::Analytic,
+        max_inner_iterations: 3,
+        learning_gain: 0.5,
+        ..Default::default()
+    };
+    let up = update_point(&Cube, &q, &e, &opts).unwrap();
+    assert!(!up.converged);
+    assert_eq!(up.inner_iterations, 3);
+    let target = Cube.tip(&q).unwrap() + e * 0.5;
+    let res = (Cube.tip(&up.q).unwrap() - target).norm();
+    assert!(
+        (up.residual_mm - res).abs() < 1e-15,
+        "{} vs {res}",
+        up.residual_mm
+    );
+    assert!(res > 1e-3 && res < e.norm() * 0.5);
+    let j0 = Cube.analytic_jacobian3(&q).unwrap();
+    assert!((up.gain * j0 - Matrix3::identity() * 0.5).norm() < 1e-12);
+    // an error already within the tolerance takes no step at all
+    let none = update_point(&Cube, &q, &Vector3::new(1e-10, 0.0, 0.0), &opts).unwrap();
+    assert_eq!((none.inner_iterations, none.converged), (0, true));
+    assert_eq!(none.q, q);
+    // achieved 1.7e-20 (rounding of r0 + α·e − r0)
+    assert!((none.residual_mm - 0.5e-10).abs() < 5e-20);
+}
+
+#[test]
+fn a_damped_inner_loop_reports_the_damping_it_used() {
+    // the tip at the remote centre: condition beyond the limit, the damping is reported
+    let model = Rcm { e: 0.0 };
+    let q = Vector4::new(0.1, 0.2, 0.0, 0.0);
+    let opts = UpdateOptions {
+        method: JacobianMethod::Central(Step::Uniform(1e-6)),
+        max_inner_iterations: 1,
+        ..Default::default()
+    };
+    let up = update_point(&model, &q, &Vector3::new(0.0, 0.0, -0.1), &opts).unwrap();
+    let j = central_jacobian3(&model, &q, &Step::Uniform(1e-6)).unwrap();
+    let inv = dls_inverse(&j, &DlsOptions::default()).unwrap();
+    assert!(inv.damping > 0.0);
+    assert_eq!(up.damping, inv.damping);
+    assert_eq!(up.condition, inv.condition);
+}
+
+#[test]
+fn every_update_option_is_checked_by_name() {
+    assert!(UpdateOptions::default().validate().is_ok());
+    let name = |o: UpdateOptions| match o.validate() {
+        Err(IlcError::Value { name, .. }) => name,
+        other => panic!("expected a value error, got {other:?}"),
+    };
+    for bad in [0.0, -0.5, f64::NAN, f64::INFINITY] {
+        assert_eq!(
+            name(UpdateOptions {
+                learning_gain: bad,
+                ..Default::default()
+            }),
+            "learning_gain"
+        );
+    }
+    for bad in [0.0, -1e-9, f64::NAN, f64::INFINITY] {
+        assert_eq!(
+            name(UpdateOptions {
+                tolerance_mm: bad,
+                ..Default::default()
+            }),
+            "tolerance_mm"
+        );
+    }
+    assert_eq!(
+        name(UpdateOptions {
+            dls: DlsOptions {
+                condition_limit: 0.5,
+                max_damping: 0.01
+            },
+            ..Default::default()
+        }),
+        "condition_limit"
+    );
+    let one = UpdateOptions {
+        max_inner_iterations: 1,
+        learning_gain: 1e-12,
+        tolerance_mm: 1e-300,
+        ..Default::default()
+    };
+    assert!(one.validate().is_ok());
+    let q = Vector4::new(0.0, f64::NAN, 1.0, 0.0);
+    let msg = update_point(&linear_model(), &q, &Vector3::zeros(), &Default::default())
+        .unwrap_err()
+        .to_string();
+    assert!(msg.starts_with('q'), "{msg}");
+    let msg = update_grid(
+        &linear_model(),
+        &[Vector4::zeros()],
+        &[Vector3::zeros()],
+        &UpdateOptions {
+            learning_gain: -1.0,
+            ..Default::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(msg.starts_with("learning_gain"), "{msg}");
+}
+
+/// FK(q) = (q1², q1 q2, q3² + q2): central differences are exact on quadratics.
+struct Quadratic;
+impl TipModel for Quadratic {
+    fn tip(&self, q: &Vector4<f64>) -> Result<Vector3<f64>> {
+        Ok(Vector3::new(q[0] * q[0], q[0] * q[1], q[2] * q[2] + q[1]))
+    }
+}
+
+#[test]
+fn central_differences_follow_the_chosen_step() {
+    let q = Vector4::new(0.7, -1.3, 2.5, 0.1);
+    let exact = Matrix3::new(1.4, 0.0, 0.0, -1.3, 0.7, 0.0, 0.0, 1.0, 5.0);
+    for step in [
+        Step::Uniform(0.25),
+        Step::PerJoint(vec![0.5, 0.125, 1.0]),
+        Step::PerJoint(vec![0.5, 0.125, 1.0, 7.0]),
+        Step::Auto,
+    ] {
+        let j = central_jacobian3(&Quadratic, &q, &step).unwrap();
+        // exact up to rounding: achieved 4.6e-12 for Auto's ~1e-5 steps, 2.2e-16 for the others
+        let tol = if step == Step::Auto { 1.5e-11 } else { 1e-15 };
+        assert!((j - exact).norm() < tol, "{step:?}: {j}");
+        let via_trait = Quadratic
+            .jacobian3(&q, &JacobianMethod::Central(step.clone()))
+            .unwrap();
+        assert_eq!(j, via_trait);
+    }
+    // a cubic shows the step: (f(q+h) − f(q−h)) / 2h = 3q² + h² for f = q³
+    let j = central_jacobian3(&Cube, &q, &Step::PerJoint(vec![0.5, 0.1, 0.1])).unwrap();
+    assert!(
+        (j[(0, 0)] - (3.0 * 0.49 + 0.25)).abs() < 1e-14,
+        "{}",
+        j[(0, 0)]
+    );
+    let e = central_jacobian3(&Quadratic, &q, &Step::PerJoint(vec![0.1, 0.1])).unwrap_err();
+    assert!(matches!(e, IlcError::Shape { name: "step", .. }), "{e}");
+    for bad in [0.0, -0.1, f64::NAN, f64::INFINITY] {
+        let e =
+            central_jacobian3(&Quadratic, &q, &Step::PerJoint(vec![0.1, 0.1, bad])).unwrap_err();
+        assert!(matches!(e, IlcError::Value { name: "step", .. }), "{e}");
+    }
+}
