@@ -334,3 +334,178 @@ fn validate_names_each_bound_and_its_boundary() {
     };
     assert!(tiny.validate().is_ok());
 }
+
+/// One pass of the documented row fit, written from the module docs with a general
+/// least-squares solve: leave-one-out predictions rᵢ/(1 − hᵢᵢ) and σᵢ = base·√(1 + leverage).
+fn row_reference(
+    rolls: &[f64],
+    tips: &[Vector3<f64>],
+    noise: f64,
+) -> (Vec<Vector3<f64>>, Vec<f64>) {
+    let n = rolls.len();
+    let b = nalgebra::DMatrix::from_fn(n, 3, |i, k| match k {
+        0 => 1.0,
+        1 => rolls[i].cos(),
+        _ => rolls[i].sin(),
+    });
+    let hat = &b * (b.transpose() * &b).try_inverse().unwrap() * b.transpose();
+    let mut pred = Vec::new();
+    let mut dev = Vec::new();
+    for i in 0..n {
+        let fit: Vector3<f64> = (0..n).map(|j| tips[j] * hat[(i, j)]).sum();
+        let h = hat[(i, i)];
+        let p = tips[i] - (tips[i] - fit) / (1.0 - h);
+        dev.extend((tips[i] - p).iter().map(|d| d.abs()));
+        pred.push(p);
+    }
+    dev.sort_by(f64::total_cmp);
+    let m = dev.len();
+    let med = if m % 2 == 1 {
+        dev[m / 2]
+    } else {
+        0.5 * (dev[m / 2 - 1] + dev[m / 2])
+    };
+    let base = (1.4826 * med).clamp(noise, 2.0 * noise);
+    let sigma = (0..n)
+        .map(|i| base * (1.0 + hat[(i, i)] / (1.0 - hat[(i, i)])).sqrt())
+        .collect();
+    (pred, sigma)
+}
+
+/// A circle with a zig-zag of `amp` mm on every axis: residuals no harmonic can fit.
+fn zigzag(n: usize, amp: f64) -> (Vec<f64>, Vec<Vector3<f64>>) {
+    let (rolls, tips) = circle(n);
+    let tips = tips
+        .iter()
+        .enumerate()
+        .map(|(j, t)| {
+            let s = if j % 2 == 0 { amp } else { -amp };
+            t + Vector3::new(s, -0.7 * s, 1.3 * s)
+        })
+        .collect();
+    (rolls, tips)
+}
+
+#[test]
+fn the_row_sigma_follows_the_robust_spread_between_the_noise_and_twice_it() {
+    // even and odd rows (the median of an even count averages the two middle values), a
+    // spread below the noise (base = noise), inside [noise, 2 noise] and beyond (base = 2 noise)
+    let noise = 0.003;
+    for n in [12, 20, 21] {
+        for amp in [0.0, 0.0005, 0.0018, 0.0025, 0.006] {
+            let (rolls, tips) = zigzag(n, amp);
+            let fit = row_fit(&rolls, &tips, &vec![true; n], noise)
+                .unwrap()
+                .unwrap();
+            let (pred, sigma) = row_reference(&rolls, &tips, noise);
+            let mut wp: f64 = 0.0;
+            let mut ws: f64 = 0.0;
+            for i in 0..n {
+                wp = wp.max((fit.prediction[i] - pred[i]).norm());
+                ws = ws.max((fit.sigma[i] - sigma[i]).abs() / sigma[i]);
+            }
+            // achieved 2.1e-13 mm and 7.7e-13 relative (the leverage of a short arc's ends
+            // amplifies rounding)
+            assert!(wp < 6e-13, "n {n} amp {amp}: prediction off by {wp}");
+            assert!(ws < 2e-12, "n {n} amp {amp}: sigma off by {ws} relative");
+        }
+    }
+}
+
+#[test]
+fn points_left_out_are_predicted_by_the_fit_with_their_own_leverage() {
+    // a partial arc with two scans flagged invalid (their tips garbage)
+    let (rolls, mut tips) = circle(14);
+    let mut valid = vec![true; 14];
+    for k in [3, 13] {
+        valid[k] = false;
+        tips[k] = Vector3::new(1e6, -1e6, f64::NAN);
+    }
+    let noise = 0.002;
+    let fit = row_fit(&rolls, &tips, &valid, noise).unwrap().unwrap();
+    let (_, clean) = circle(14);
+    let keep: Vec<usize> = (0..14).filter(|k| valid[*k]).collect();
+    let b = nalgebra::DMatrix::from_fn(keep.len(), 3, |i, k| match k {
+        0 => 1.0,
+        1 => rolls[keep[i]].cos(),
+        _ => rolls[keep[i]].sin(),
+    });
+    let gram_inv = (b.transpose() * &b).try_inverse().unwrap();
+    for k in [3, 13] {
+        // the exact circle: the fit predicts the true tip; σ uses h (not h/(1 − h))
+        assert!((fit.prediction[k] - clean[k]).norm() < 1e-12, "{k}");
+        let x = nalgebra::DVector::from_vec(vec![1.0, rolls[k].cos(), rolls[k].sin()]);
+        let h = (x.transpose() * &gram_inv * &x)[(0, 0)];
+        let want = noise * (1.0 + h).sqrt();
+        assert!(
+            (fit.sigma[k] - want).abs() < 1e-15,
+            "{k}: {} vs {want}",
+            fit.sigma[k]
+        );
+    }
+}
+
+#[test]
+fn outliers_are_dropped_worst_first_up_to_a_third_of_the_row() {
+    // 18 points, 4 far outliers: all dropped (the limit is 6), so every clean point is
+    // predicted exactly by the others and the outliers by the clean fit
+    let (rolls, clean) = circle(18);
+    let mut tips = clean.clone();
+    let bad = [2, 7, 11, 16];
+    for (m, &k) in bad.iter().enumerate() {
+        tips[k] += Vector3::new(0.2 + 0.05 * m as f64, -0.1, 0.05);
+    }
+    let noise = 0.003;
+    let fit = row_fit(&rolls, &tips, &[true; 18], noise).unwrap().unwrap();
+    for k in 0..18 {
+        assert!((fit.prediction[k] - clean[k]).norm() < 1e-11, "point {k}");
+    }
+    // 9 outliers in 18: only 6 (a third) may go, so the fit stays bent and clean points miss
+    let mut tips = clean.clone();
+    for k in (0..18).step_by(2) {
+        tips[k] += Vector3::new(0.3, 0.0, 0.0);
+    }
+    let fit = row_fit(&rolls, &tips, &[true; 18], noise).unwrap().unwrap();
+    let exact = (0..18)
+        .filter(|&k| (fit.prediction[k] - clean[k]).norm() < 1e-9)
+        .count();
+    assert!(exact < 18, "a third of the row at most is dropped");
+    // six valid points: a fit is made (but none may be dropped below six)
+    let (rolls, mut tips) = circle(6);
+    tips[5] += Vector3::new(0.5, 0.0, 0.0);
+    let fit = row_fit(&rolls, &tips, &[true; 6], noise).unwrap().unwrap();
+    assert_eq!(fit.prediction.len(), 6);
+    assert!((fit.prediction[5] - tips[5]).norm() > 0.1);
+    assert!(fit
+        .prediction
+        .iter()
+        .all(|p| (p - circle(6).1[0]).norm() < 10.0));
+}
+
+#[test]
+fn row_fit_arguments_are_checked_by_name() {
+    let (rolls, tips) = circle(8);
+    let name = |r: ilc_core::error::Result<Option<ilc_core::row_fit::RowFit>>| match r {
+        Err(IlcError::Value { name, .. }) | Err(IlcError::Shape { name, .. }) => name,
+        other => panic!("expected an error, got {other:?}"),
+    };
+    assert_eq!(name(row_fit(&rolls, &tips, &[true; 7], 0.003)), "tips");
+    assert_eq!(name(row_fit(&rolls[..7], &tips, &[true; 8], 0.003)), "tips");
+    let mut r = rolls.clone();
+    r[4] = f64::INFINITY;
+    assert_eq!(name(row_fit(&r, &tips, &[true; 8], 0.003)), "roll_rad");
+    for bad in [0.0, -0.001, f64::NAN, f64::INFINITY] {
+        assert_eq!(name(row_fit(&rolls, &tips, &[true; 8], bad)), "noise_mm");
+    }
+    let mut t = tips.clone();
+    t[0][1] = f64::INFINITY;
+    assert_eq!(name(row_fit(&rolls, &t, &[true; 8], 0.003)), "tips");
+    // fewer than six valid: no fit, even when the row is longer
+    let mut flags = [true; 8];
+    flags[0] = false;
+    flags[1] = false;
+    flags[2] = false;
+    assert!(row_fit(&rolls, &tips, &flags, 0.003).unwrap().is_none());
+    flags[2] = true;
+    assert!(row_fit(&rolls, &tips, &flags, 0.003).unwrap().is_some());
+}
