@@ -426,3 +426,305 @@ mod no_panic {
         }
     }
 }
+
+#[test]
+fn losses_are_found_by_name_with_their_defaults() {
+    use ilc_core::identify::loss::{CAUCHY_C, HUBER_K};
+    assert_eq!(Loss::named("squared", None).unwrap(), Loss::Squared);
+    assert_eq!(Loss::named("huber", None).unwrap(), Loss::Huber(HUBER_K));
+    assert_eq!(Loss::named("huber", Some(1.5)).unwrap(), Loss::Huber(1.5));
+    assert_eq!(Loss::named("cauchy", None).unwrap(), Loss::Cauchy(CAUCHY_C));
+    assert_eq!(Loss::named("cauchy", Some(0.5)).unwrap(), Loss::Cauchy(0.5));
+    assert_eq!((HUBER_K, CAUCHY_C), (2.8, 2.4));
+    let e = Loss::named("tukey", None).unwrap_err();
+    assert!(e.to_string().starts_with("loss"), "{e}");
+}
+
+#[test]
+fn each_loss_has_its_documented_value_and_weight() {
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-15 * b.abs().max(1.0);
+    for u in [0.0, 0.7, 2.0, 5.0] {
+        assert!(close(Loss::Squared.rho(u), 0.5 * u * u));
+        assert_eq!(Loss::Squared.weight(u), 1.0);
+    }
+    let h = Loss::Huber(2.0);
+    assert!(close(h.rho(1.5), 1.125));
+    assert!(close(h.rho(2.0), 2.0), "continuous at k");
+    assert!(close(h.rho(5.0), 2.0 * (5.0 - 1.0)));
+    assert_eq!(h.weight(1.5), 1.0);
+    assert_eq!(h.weight(2.0), 1.0);
+    assert!(close(h.weight(5.0), 0.4));
+    let c = Loss::Cauchy(2.0);
+    assert!(close(c.rho(0.0), 0.0));
+    assert!(close(c.rho(2.0), 2.0 * 2.0_f64.ln()));
+    assert!(close(c.rho(6.0), 2.0 * 10.0_f64.ln()));
+    assert!(close(c.weight(2.0), 0.5));
+    assert!(close(c.weight(6.0), 0.1));
+    assert!(close(c.weight(0.0), 1.0));
+}
+
+#[test]
+fn the_consistency_factor_is_the_kept_share_of_a_gaussian_variance() {
+    // E[w(u) u²]/3 for u ~ χ₃: 1 for least squares; Huber in closed form
+    // (3 F_χ²₅(k²) + k √(2/π) (k² + 2) e^(−k²/2)) / 3; Cauchy by a fine quadrature
+    for (loss, want) in [
+        (Loss::Squared, 1.0),
+        (Loss::Huber(2.8), 0.980_114_229_717_581_7),
+        (Loss::Huber(1.0), 0.521_375_675_790_990_4),
+        (Loss::Cauchy(2.4), 0.576_549_848_239_026_6),
+        (Loss::Cauchy(1.0), 0.218_559_847_472_926_5),
+    ] {
+        let got = loss.consistency();
+        // achieved 1.9e-12 for Huber 2.8 (Simpson's rule across its kink), 1e-14 or less else
+        assert!((got - want).abs() < 6e-12, "{loss:?}: {got} vs {want}");
+    }
+}
+
+#[test]
+fn bad_losses_and_options_are_refused_by_name() {
+    let model = ErrorModel::new(20.0, false, false).unwrap();
+    let q = grid(&[0.0]);
+    let s = scans(&model, &vec![0.0; 17], &q[..6], 0.0, 1);
+    let name = |o: IdentifyOptions| match identify(&model, &s, &o) {
+        Err(ilc_core::IlcError::Value { name, .. }) => name,
+        Err(ilc_core::IlcError::Shape { name, .. }) => name,
+        other => panic!("expected an error, got {:?}", other.map(|f| f.theta)),
+    };
+    for loss in [
+        Loss::Huber(0.0),
+        Loss::Huber(f64::NAN),
+        Loss::Cauchy(-1.0),
+        Loss::Cauchy(f64::INFINITY),
+    ] {
+        assert_eq!(
+            name(IdentifyOptions {
+                loss,
+                ..Default::default()
+            }),
+            "loss"
+        );
+    }
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let o = IdentifyOptions::default;
+        assert_eq!(
+            name(IdentifyOptions {
+                prior_scale: bad,
+                ..o()
+            }),
+            "prior_scale"
+        );
+        assert_eq!(
+            name(IdentifyOptions {
+                tolerance: bad,
+                ..o()
+            }),
+            "tolerance"
+        );
+        assert_eq!(
+            name(IdentifyOptions {
+                min_noise_mm: bad,
+                ..o()
+            }),
+            "min_noise_mm"
+        );
+    }
+    assert_eq!(
+        name(IdentifyOptions {
+            max_iterations: 0,
+            ..Default::default()
+        }),
+        "max_iterations"
+    );
+    assert_eq!(
+        name(IdentifyOptions {
+            start: Some(vec![0.0; 16]),
+            ..Default::default()
+        }),
+        "theta"
+    );
+    let e = identify(&model, &[], &IdentifyOptions::default()).unwrap_err();
+    assert!(e.to_string().starts_with("samples"), "{e}");
+    let mut bad = s.clone();
+    bad[2].tip_mm[1] = f64::NAN;
+    let e = identify(&model, &bad, &IdentifyOptions::default()).unwrap_err();
+    assert!(e.to_string().starts_with("tips_mm"), "{e}");
+}
+
+#[test]
+fn an_error_model_counts_names_and_orders_its_parameters() {
+    for (reg, drift, p) in [(false, false, 17), (true, false, 23), (true, true, 26)] {
+        let m = ErrorModel::new(20.0, reg, drift).unwrap();
+        assert_eq!(m.n_params(), p);
+        let params = m.params();
+        assert_eq!(params.len(), p);
+        assert_eq!(params[0].name, "joint_offsets[0]");
+        assert_eq!(params[8].name, "q3_scale");
+        assert_eq!(params[16].name, "tool_tilt_rad[1]");
+        if reg {
+            assert_eq!(params[17].name, "registration_rotation[0]");
+            assert_eq!(params[22].name, "registration_translation_mm[2]");
+        }
+        if drift {
+            assert_eq!(params[23].name, "registration_drift_mm[0]");
+            assert_eq!(params[25].unit, "mm/time");
+        }
+        assert!(params.iter().all(|i| i.typical > 0.0));
+    }
+    for bad in [0.0, -20.0, f64::NAN, f64::INFINITY] {
+        let e = ErrorModel::new(bad, false, false).unwrap_err();
+        assert!(e.to_string().starts_with("tip_distance_mm"), "{e}");
+    }
+    let e = ErrorModel::new(20.0, false, true).unwrap_err();
+    assert!(e.to_string().starts_with("drift"), "{e}");
+}
+
+#[test]
+fn theta_maps_to_the_kinematic_errors_and_back() {
+    let m = ErrorModel::new(20.0, true, true).unwrap();
+    let theta: Vec<f64> = (0..26).map(|i| (i as f64 + 1.0) / 1000.0).collect();
+    let e = m.errors(&theta).unwrap();
+    assert_eq!(e.joint_offsets, [1e-3, 2e-3, 3e-3, 4e-3]);
+    assert_eq!(e.q1_axis_offset_mm, [5e-3, 6e-3]);
+    assert_eq!(e.q2_axis_offset_mm, [7e-3, 8e-3]);
+    assert_eq!(e.q3_scale, 1.0 + 9e-3);
+    assert_eq!(e.q4_axis_offset_mm, [10e-3, 11e-3]);
+    assert_eq!(e.q4_axis_tilt_rad, [12e-3, 13e-3]);
+    assert_eq!(e.tool_tip_offset_mm, [14e-3, 15e-3]);
+    assert_eq!(e.tool_tilt_rad, [16e-3, 17e-3]);
+    let back = m.theta_of(&e);
+    assert_eq!(back.len(), 26);
+    for i in 0..17 {
+        if i == 8 {
+            // q3_scale goes through 1 + t and back (achieved 1.1e-16)
+            assert!((back[i] - theta[i]).abs() < 3e-16, "{}", back[i]);
+        } else {
+            assert_eq!(back[i], theta[i], "{i}");
+        }
+    }
+    assert!(back[17..].iter().all(|v| *v == 0.0));
+    let name = |r: ilc_core::error::Result<ilc_core::IrissErrors>| match r {
+        Err(ilc_core::IlcError::Shape { name, .. })
+        | Err(ilc_core::IlcError::Value { name, .. }) => name,
+        other => panic!("expected an error, got {other:?}"),
+    };
+    assert_eq!(name(m.errors(&theta[..25])), "theta");
+    let mut nan = theta.clone();
+    nan[20] = f64::NAN;
+    assert_eq!(name(m.errors(&nan)), "theta");
+    assert!(m.check_theta(&theta).is_ok());
+    assert!(m.registration(&nan).is_err());
+}
+
+#[test]
+fn the_registration_part_of_theta_rotates_shifts_and_drifts_the_tip() {
+    let m = ErrorModel::new(20.0, true, true).unwrap();
+    let mut theta = vec![0.0; 26];
+    theta[17..26].copy_from_slice(&[0.01, -0.02, 0.03, 0.1, -0.2, 0.3, 0.004, 0.005, -0.006]);
+    let reg = m.registration(&theta).unwrap();
+    let rot = Rotation3::new(Vector3::new(0.01, -0.02, 0.03));
+    assert!((reg.rotation.matrix() - rot.matrix()).norm() < 1e-15);
+    assert_eq!(reg.translation_mm, Vector3::new(0.1, -0.2, 0.3));
+    assert_eq!(reg.drift_mm, Vector3::new(0.004, 0.005, -0.006));
+    let p = Vector3::new(1.0, -2.0, 19.0);
+    let want = rot * p + Vector3::new(0.1, -0.2, 0.3) + Vector3::new(0.004, 0.005, -0.006) * 2.5;
+    assert!((reg.apply(&p, 2.5) - want).norm() < 1e-14);
+    // the measurement is the true tip through that registration
+    let q = grid(&[0.5]);
+    let time: Vec<f64> = (0..q.len()).map(|i| 0.1 * i as f64).collect();
+    let tips = m.tips(&theta, &q).unwrap();
+    let chain = m.chain(&theta).unwrap();
+    let measured = m.predict(&theta, &q, &time).unwrap();
+    for i in 0..q.len() {
+        assert_eq!(tips[i], chain.tip(q[i].as_slice()).unwrap());
+        assert!((measured[i] - reg.apply(&tips[i], time[i])).norm() < 1e-14);
+    }
+    // a model without registration reads none of it
+    let plain = ErrorModel::new(20.0, false, false).unwrap();
+    let r0 = plain.registration(&theta[..17]).unwrap();
+    assert_eq!(r0.rotation, Rotation3::identity());
+    assert_eq!(
+        (r0.translation_mm, r0.drift_mm),
+        (Vector3::zeros(), Vector3::zeros())
+    );
+    let no_drift = ErrorModel::new(20.0, true, false).unwrap();
+    let r1 = no_drift.registration(&theta[..23]).unwrap();
+    assert_eq!(
+        (r1.translation_mm, r1.drift_mm),
+        (Vector3::new(0.1, -0.2, 0.3), Vector3::zeros())
+    );
+}
+
+#[test]
+fn poses_and_times_are_checked_by_name() {
+    let m = ErrorModel::new(20.0, true, true).unwrap();
+    let theta = vec![0.0; 26];
+    let mut q = grid(&[0.0])[..4].to_vec();
+    let name = |r: ilc_core::error::Result<Vec<Vector3<f64>>>| match r {
+        Err(ilc_core::IlcError::Shape { name, .. })
+        | Err(ilc_core::IlcError::Value { name, .. }) => name,
+        other => panic!("expected an error, got {other:?}"),
+    };
+    assert_eq!(name(m.predict(&theta, &q, &[0.0; 3])), "time");
+    assert_eq!(
+        name(m.predict(&theta, &q, &[0.0, 1.0, f64::NAN, 0.0])),
+        "time"
+    );
+    q[2][1] = f64::INFINITY;
+    assert_eq!(name(m.tips(&theta, &q)), "q");
+    assert_eq!(name(m.predict(&theta, &q, &[0.0; 4])), "q");
+    assert!(m.tip_jacobians(&theta, &q).is_err());
+    assert!(m.measurement_jacobians(&theta, &q, &[0.0; 4]).is_err());
+    assert!(m.measurement_jacobians(&theta, &q[..2], &[0.0; 3]).is_err());
+}
+
+#[test]
+fn measurement_jacobians_are_the_derivatives_of_the_prediction() {
+    let m = ErrorModel::new(20.0, true, true).unwrap();
+    let mut theta = m.theta_of(&IrissErrors::DEFAULT);
+    theta[17..26].copy_from_slice(&[
+        6e-4, -9e-4, 4e-4, 0.012, -0.008, 0.015, 0.002, -0.001, 0.003,
+    ]);
+    let q = perturbed(&[0.0, 1.5], 0.02)[..5].to_vec();
+    let time = [0.0, 0.5, 1.0, 2.0, 3.0];
+    let jm = m.measurement_jacobians(&theta, &q, &time).unwrap();
+    let jt = m.tip_jacobians(&theta, &q).unwrap();
+    assert_eq!((jm.len(), jm[0].ncols(), jt[0].ncols()), (5, 26, 26));
+    let params = m.params();
+    let mut worst: f64 = 0.0;
+    for (c, info) in params.iter().enumerate() {
+        // a five-point difference with a step 20x the model's, an independent estimate
+        let h = 2e-2 * info.typical;
+        let at = |d: f64| {
+            let mut t = theta.clone();
+            t[c] += d;
+            (m.predict(&t, &q, &time).unwrap(), m.tips(&t, &q).unwrap())
+        };
+        let (p2, t2) = at(2.0 * h);
+        let (p1, t1) = at(h);
+        let (m1, u1) = at(-h);
+        let (m2, u2) = at(-2.0 * h);
+        for k in 0..5 {
+            let dm = (-p2[k] + p1[k] * 8.0 - m1[k] * 8.0 + m2[k]) / (12.0 * h);
+            let dt = (-t2[k] + t1[k] * 8.0 - u1[k] * 8.0 + u2[k]) / (12.0 * h);
+            // compare in units of the parameter's typical size (mm per typical error)
+            worst = worst.max((jm[k].column(c) - dm).norm() * info.typical);
+            worst = worst.max((jt[k].column(c) - dt).norm() * info.typical);
+            if c >= 17 {
+                assert_eq!(
+                    jt[k].column(c).norm(),
+                    0.0,
+                    "registration moves no true tip"
+                );
+            }
+        }
+    }
+    // achieved 9.4e-12 mm per typical error
+    assert!(worst < 3e-11, "worst {worst}");
+    // the drift's columns are the time, the translation's the identity
+    for k in 0..5 {
+        for a in 0..3 {
+            assert!((jm[k][(a, 20 + a)] - 1.0).abs() < 1e-9);
+            assert!((jm[k][(a, 23 + a)] - time[k]).abs() < 1e-9);
+        }
+    }
+}
