@@ -8,7 +8,7 @@ use ilc_core::identify::{
 };
 use ilc_core::kinematic_ilc::{update_point, UpdateOptions};
 use ilc_core::{Chain, IrissErrors, IRISS_HOME};
-use nalgebra::{DMatrix, Rotation3, Vector3, Vector4};
+use nalgebra::{DMatrix, DVector, Rotation3, Vector3, Vector4};
 
 /// A seeded normal generator (xorshift64* and Box-Muller): same seed, same draws.
 struct Normal(u64);
@@ -727,4 +727,246 @@ fn measurement_jacobians_are_the_derivatives_of_the_prediction() {
             assert!((jm[k][(a, 23 + a)] - time[k]).abs() < 1e-9);
         }
     }
+}
+
+fn row(a: f64, b: f64) -> nalgebra::Matrix3xX<f64> {
+    nalgebra::Matrix3xX::from_row_slice(&[a, b, 0.0, 0.0, 0.0, 0.0])
+}
+
+#[test]
+fn a_d_optimal_design_takes_the_largest_log_det_gain_and_updates_the_covariance() {
+    // Σ = I: gains ln(1 + |g|²): 2 (ln 5) first; then Σ = diag(1/5, 1), so the second axis
+    // (ln 2) beats the first one again (ln 1.2) and the first one repeated (ln 1.8)
+    let cands = [row(1.0, 0.0), row(2.0, 0.0), row(0.0, 1.0)];
+    let info = DMatrix::identity(2, 2);
+    for repeats in [false, true] {
+        let d = greedy_design(&cands, &info, 2, &Criterion::DOptimal, &[true; 3], repeats).unwrap();
+        assert_eq!(d.chosen, vec![1, 2]);
+        assert!((d.gains[0] - 5f64.ln()).abs() < 1e-14 && (d.gains[1] - 2f64.ln()).abs() < 1e-14);
+        let want = DMatrix::from_row_slice(2, 2, &[0.2, 0.0, 0.0, 0.5]);
+        assert!((&d.covariance - want).norm() < 1e-15, "{}", d.covariance);
+    }
+    // without repeats every candidate once, then no more; with repeats the best again
+    let d = greedy_design(&cands, &info, 5, &Criterion::DOptimal, &[true; 3], false).unwrap();
+    assert_eq!(d.chosen, vec![1, 2, 0]);
+    let d = greedy_design(&cands[..1], &info, 3, &Criterion::DOptimal, &[true], true).unwrap();
+    assert_eq!(d.chosen, vec![0, 0, 0]);
+    // ln(1 + 1) + ln(1 + 1/2) + ln(1 + 1/3): each scan adds less
+    assert!(
+        (d.gains[2] - (4.0f64 / 3.0).ln()).abs() < 1e-14,
+        "{:?}",
+        d.gains
+    );
+    // an excluded candidate is never chosen
+    let d = greedy_design(
+        &cands,
+        &info,
+        2,
+        &Criterion::DOptimal,
+        &[true, false, true],
+        false,
+    )
+    .unwrap();
+    assert_eq!(d.chosen, vec![2, 0]);
+    let d = greedy_design(&cands, &info, 0, &Criterion::DOptimal, &[true; 3], false).unwrap();
+    assert!(d.chosen.is_empty() && d.gains.is_empty() && d.covariance == info);
+}
+
+#[test]
+fn a_table_design_takes_the_largest_drop_of_the_table_error() {
+    // A = diag(1, 0): only the first parameter matters. Gains tr((I + GΣGᵀ)⁻¹ GΣAΣGᵀ):
+    // 1/2, 4/5, 0 first; then with Σ = diag(1/5, 1): 0.04/1.2 for the first, 0 for the third
+    let cands = [row(1.0, 0.0), row(2.0, 0.0), row(0.0, 1.0)];
+    let a = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.0]);
+    let d = greedy_design(
+        &cands,
+        &DMatrix::identity(2, 2),
+        2,
+        &Criterion::Table(a),
+        &[true; 3],
+        false,
+    )
+    .unwrap();
+    assert_eq!(d.chosen, vec![1, 0]);
+    assert!(
+        (d.gains[0] - 0.8).abs() < 1e-15 && (d.gains[1] - 0.04 / 1.2).abs() < 1e-15,
+        "{:?}",
+        d.gains
+    );
+}
+
+#[test]
+fn design_inputs_are_checked_by_name() {
+    let cands = [row(1.0, 0.0), row(2.0, 0.0)];
+    let info = DMatrix::identity(2, 2);
+    let name = |r: ilc_core::error::Result<ilc_core::identify::Design>| match r {
+        Err(ilc_core::IlcError::Shape { name, .. }) => name,
+        other => panic!("expected a shape error, got {other:?}"),
+    };
+    assert_eq!(
+        name(greedy_design(
+            &cands,
+            &DMatrix::identity(3, 3),
+            1,
+            &Criterion::DOptimal,
+            &[true; 2],
+            false
+        )),
+        "candidates"
+    );
+    assert_eq!(
+        name(greedy_design(
+            &cands,
+            &DMatrix::zeros(2, 3),
+            1,
+            &Criterion::DOptimal,
+            &[true; 2],
+            false
+        )),
+        "candidates"
+    );
+    assert_eq!(
+        name(greedy_design(
+            &cands,
+            &info,
+            1,
+            &Criterion::DOptimal,
+            &[true; 3],
+            false
+        )),
+        "available"
+    );
+    assert_eq!(
+        name(greedy_design(
+            &cands,
+            &info,
+            1,
+            &Criterion::Table(DMatrix::identity(3, 3)),
+            &[true; 2],
+            false
+        )),
+        "table_weight"
+    );
+    let singular = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 0.0, 0.0]);
+    assert!(matches!(
+        greedy_design(
+            &cands,
+            &singular,
+            1,
+            &Criterion::DOptimal,
+            &[true; 2],
+            false
+        ),
+        Err(ilc_core::IlcError::Numerical { .. })
+    ));
+}
+
+#[test]
+fn whitened_jacobians_scale_by_the_noise_and_the_typical_sizes() {
+    let model = ErrorModel::new(20.0, true, false).unwrap();
+    let theta = vec![0.0; 23];
+    let q = grid(&[1.0])[..3].to_vec();
+    let t = [0.0; 3];
+    let noise = Vector3::new(0.002, 0.004, 0.01);
+    let g = whitened_jacobians(&model, &theta, &q, &t, &noise).unwrap();
+    let j = model.measurement_jacobians(&theta, &q, &t).unwrap();
+    let params = model.params();
+    for k in 0..3 {
+        for (c, info) in params.iter().enumerate() {
+            for a in 0..3 {
+                let want = j[k][(a, c)] * info.typical / noise[a];
+                assert!((g[k][(a, c)] - want).abs() <= 1e-15 * want.abs().max(1.0));
+            }
+        }
+    }
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let mut n = noise;
+        n[1] = bad;
+        let e = whitened_jacobians(&model, &theta, &q, &t, &n).unwrap_err();
+        assert!(e.to_string().starts_with("noise_mm"), "{e}");
+    }
+}
+
+#[test]
+fn the_table_uncertainty_is_the_covariance_carried_through_each_points_difference() {
+    let model = ErrorModel::new(20.0, false, false).unwrap();
+    let theta = model.theta_of(&IrissErrors::DEFAULT);
+    let q_ref = perturbed(&[0.5], 0.0)[..4].to_vec();
+    let q_table: Vec<Vector4<f64>> = q_ref
+        .iter()
+        .enumerate()
+        .map(|(i, q)| q + Vector4::new(0.01 * i as f64, -0.02, 0.1, 0.0))
+        .collect();
+    let params = model.params();
+    let p = params.len();
+    let cov = DMatrix::from_fn(p, p, |i, j| {
+        let s = params[i].typical * params[j].typical;
+        if i == j {
+            s
+        } else {
+            0.3 * s * ((i + j) as f64).cos() / p as f64
+        }
+    });
+    let u = table_uncertainty(&model, &theta, &cov, &q_table, &q_ref).unwrap();
+    let g = model.tip_jacobians(&theta, &q_table).unwrap();
+    let gr = model.tip_jacobians(&theta, &q_ref).unwrap();
+    let m = q_table.len();
+    // stack the differences D_g (3m × p): the mean square is tr(D Σ Dᵀ)/m and its variance
+    // 2 tr((D Σ Dᵀ)²)/m²; each point's covariance is its 3 × 3 block
+    let d = DMatrix::from_fn(3 * m, p, |r, c| {
+        g[r / 3][(r % 3, c)] - gr[r / 3][(r % 3, c)]
+    });
+    let full = &d * &cov * d.transpose();
+    let ms = full.trace() / m as f64;
+    let var = 2.0 * (&full * &full).trace() / (m * m) as f64;
+    assert!(
+        (u.mean_square_mm2 - ms).abs() < 1e-12 * ms,
+        "{} vs {ms}",
+        u.mean_square_mm2
+    );
+    assert!(
+        (u.mean_square_var_mm4 - var).abs() < 1e-12 * var,
+        "{} vs {var}",
+        u.mean_square_var_mm4
+    );
+    assert_eq!(u.covariance.len(), m);
+    for k in 0..m {
+        let block = full.view((3 * k, 3 * k), (3, 3));
+        assert!(
+            (u.covariance[k] - block).norm() < 1e-12 * block.norm(),
+            "point {k}"
+        );
+    }
+    let ds =
+        &d * DMatrix::from_diagonal(&DVector::from_iterator(p, params.iter().map(|i| i.typical)));
+    let a = ds.transpose() * &ds;
+    assert!((&u.weight - &a).norm() < 1e-12 * a.norm());
+    let name = |r: ilc_core::error::Result<ilc_core::identify::TableUncertainty>| match r {
+        Err(ilc_core::IlcError::Shape { name, .. }) => name,
+        other => panic!("expected a shape error, got {other:?}"),
+    };
+    assert_eq!(
+        name(table_uncertainty(
+            &model,
+            &theta,
+            &DMatrix::zeros(p, p + 1),
+            &q_table,
+            &q_ref
+        )),
+        "covariance"
+    );
+    assert_eq!(
+        name(table_uncertainty(
+            &model,
+            &theta,
+            &cov,
+            &q_table,
+            &q_ref[..3]
+        )),
+        "q_ref"
+    );
+    assert_eq!(
+        name(table_uncertainty(&model, &theta, &cov, &[], &[])),
+        "q_table"
+    );
 }

@@ -47,6 +47,8 @@ pub mod loss;
 pub mod model;
 pub mod params;
 pub mod solve;
+#[cfg(test)]
+mod tests;
 pub mod uncertainty;
 
 pub use design::{greedy_design, whitened_jacobians, Criterion, Design};

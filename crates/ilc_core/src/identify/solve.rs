@@ -351,7 +351,7 @@ pub fn identify(
 /// lowering it threefold on success. Returns the new point and how far it moved (0 for a
 /// step that lowers the cost by less than 1e-12 of itself: converged as well), or None if
 /// twelve tries all raise the cost.
-fn lm_step(
+pub(super) fn lm_step(
     h: &DMatrix<f64>,
     g: &DVector<f64>,
     z: &DVector<f64>,
