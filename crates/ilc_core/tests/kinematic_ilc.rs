@@ -1067,3 +1067,32 @@ fn central_differences_follow_the_chosen_step() {
         assert!(matches!(e, IlcError::Value { name: "step", .. }), "{e}");
     }
 }
+
+#[test]
+fn a_reference_to_a_model_is_the_same_model() {
+    let m = linear_model();
+    let r = &m;
+    let q = Vector4::new(0.1, -0.2, 3.0, 0.4);
+    assert_eq!(TipModel::tip(&r, &q).unwrap(), m.tip(&q).unwrap());
+    assert_eq!(TipModel::analytic_jacobian3(&r, &q).unwrap(), m.a);
+    assert_eq!(
+        TipModel::jacobian3(&r, &q, &JacobianMethod::Analytic).unwrap(),
+        m.a
+    );
+    let c = central_jacobian3(&r, &q, &Step::Uniform(0.5)).unwrap();
+    assert!((c - m.a).norm() < 1e-13);
+    let up = update_point(&r, &q, &Vector3::new(0.1, 0.0, -0.1), &Default::default()).unwrap();
+    let direct = update_point(&m, &q, &Vector3::new(0.1, 0.0, -0.1), &Default::default()).unwrap();
+    assert_eq!(up, direct);
+}
+
+#[test]
+fn the_automatic_step_grows_with_the_joint_value() {
+    // f = q1³ at q1 = 4: Auto's step ∛ε·4 ≈ 2.4e-5 balances truncation (h²) against rounding
+    // (ε|f|/h); a step that ignored |q| would leave a larger rounding error
+    let q = Vector4::new(4.0, 0.0, 0.0, 0.0);
+    let j = central_jacobian3(&Cube, &q, &Step::Auto).unwrap();
+    let err = (j[(0, 0)] - 48.0).abs();
+    // achieved 5.9e-10, Auto's truncation h² itself
+    assert!(err < 1.2e-9, "error {err}");
+}

@@ -340,3 +340,51 @@ fn an_identification_reports_its_kinematic_errors_and_their_spread() {
         assert_eq!(std[i], fit.covariance[(i, i)].sqrt());
     }
 }
+
+#[test]
+fn a_strong_prior_pulls_the_estimate_back_along_the_data_gradient() {
+    // At the minimum of Σ ρ + ½|z|²/λ² the data gradient Σ (J S)ᵀ W r balances z/λ²: with a
+    // prior this strong it is parallel to z, whatever the noise scale the loop settled on.
+    use crate::identify::solve::{evaluate, identify};
+    use crate::identify::Sample;
+    use crate::{Chain, IrissErrors, IRISS_HOME};
+    use nalgebra::Vector4;
+    let model = ErrorModel::new(20.0, false, false).unwrap();
+    let truth = Chain::iriss_true(20.0, &IrissErrors::DEFAULT).unwrap();
+    let samples: Vec<Sample> = (0..8)
+        .map(|k| {
+            let q = Vector4::new(
+                IRISS_HOME[0] + 0.01 * (k as f64).sin(),
+                IRISS_HOME[1],
+                0.4 * (k % 3) as f64,
+                0.3 * k as f64,
+            );
+            Sample {
+                q,
+                tip_mm: truth.tip(q.as_slice()).unwrap(),
+                time: 0.0,
+            }
+        })
+        .collect();
+    let options = IdentifyOptions {
+        loss: Loss::Squared,
+        prior_scale: 0.2,
+        per_axis_noise: false,
+        tolerance: 1e-4,
+        ..Default::default()
+    };
+    let fit = identify(&model, &samples, &options).unwrap();
+    assert!(fit.converged);
+    let typical = DVector::from_iterator(17, model.params().iter().map(|i| i.typical));
+    let z = DVector::from_iterator(17, fit.theta.iter().zip(typical.iter()).map(|(t, s)| t / s));
+    let step = evaluate(&model, &fit.theta, &samples, true).unwrap();
+    let (_, u) = normal_equations(&step, &[1.0; 8], &Vector3::repeat(1.0), &typical);
+    let cos = u.dot(&z) / (u.norm() * z.norm());
+    // achieved 1 to rounding (2e-16); a prior pushing the wrong way leaves them opposed
+    assert!(cos > 1.0 - 1e-12, "cos {cos}");
+    assert!(
+        z.norm() > 0.1,
+        "the data moved the estimate: |z| = {}",
+        z.norm()
+    );
+}
