@@ -1086,13 +1086,31 @@ fn a_reference_to_a_model_is_the_same_model() {
     assert_eq!(up, direct);
 }
 
+/// FK(q) = ((q1 − c)³, q2, q3): at q1 = c the central difference is h² exactly (no rounding
+/// of a large value), so it shows the step that was taken.
+struct ShiftedCube(f64);
+impl TipModel for ShiftedCube {
+    fn tip(&self, q: &Vector4<f64>) -> Result<Vector3<f64>> {
+        Ok(Vector3::new((q[0] - self.0).powi(3), q[1], q[2]))
+    }
+}
+
 #[test]
-fn the_automatic_step_grows_with_the_joint_value() {
-    // f = q1³ at q1 = 4: Auto's step ∛ε·4 ≈ 2.4e-5 balances truncation (h²) against rounding
-    // (ε|f|/h); a step that ignored |q| would leave a larger rounding error
-    let q = Vector4::new(4.0, 0.0, 0.0, 0.0);
-    let j = central_jacobian3(&Cube, &q, &Step::Auto).unwrap();
-    let err = (j[(0, 0)] - 48.0).abs();
-    // achieved 5.9e-10, Auto's truncation h² itself
-    assert!(err < 1.2e-9, "error {err}");
+fn the_automatic_step_is_the_cube_root_of_epsilon_times_the_joint_value_beyond_one() {
+    let cbrt_eps = f64::EPSILON.cbrt();
+    for (q1, h) in [
+        (4.0, cbrt_eps * 4.0),
+        (-8.0, cbrt_eps * 8.0),
+        (0.5, cbrt_eps),
+    ] {
+        let q = Vector4::new(q1, 0.0, 0.0, 0.0);
+        let j = central_jacobian3(&ShiftedCube(q1), &q, &Step::Auto).unwrap();
+        // achieved 1e-16 relative: the difference quotient of ±h³ is h²
+        assert!(
+            (j[(0, 0)] - h * h).abs() < 1e-9 * h * h,
+            "q1 {q1}: {} vs {}",
+            j[(0, 0)],
+            h * h
+        );
+    }
 }
