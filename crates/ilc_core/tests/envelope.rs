@@ -457,8 +457,8 @@ fn outliers_are_dropped_worst_first_up_to_a_third_of_the_row() {
     }
     let noise = 0.003;
     let fit = row_fit(&rolls, &tips, &[true; 18], noise).unwrap().unwrap();
-    for k in 0..18 {
-        assert!((fit.prediction[k] - clean[k]).norm() < 1e-11, "point {k}");
+    for (k, (p, c)) in fit.prediction.iter().zip(&clean).enumerate() {
+        assert!((p - c).norm() < 1e-11, "point {k}");
     }
     // 9 outliers in 18: only 6 (a third) may go, so the fit stays bent and clean points miss
     let mut tips = clean.clone();

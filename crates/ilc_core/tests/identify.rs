@@ -484,7 +484,7 @@ fn the_consistency_factor_is_the_kept_share_of_a_gaussian_variance() {
 fn bad_losses_and_options_are_refused_by_name() {
     let model = ErrorModel::new(20.0, false, false).unwrap();
     let q = grid(&[0.0]);
-    let s = scans(&model, &vec![0.0; 17], &q[..6], 0.0, 1);
+    let s = scans(&model, &[0.0; 17], &q[..6], 0.0, 1);
     let name = |o: IdentifyOptions| match identify(&model, &s, &o) {
         Err(ilc_core::IlcError::Value { name, .. }) => name,
         Err(ilc_core::IlcError::Shape { name, .. }) => name,

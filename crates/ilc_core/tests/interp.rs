@@ -262,8 +262,7 @@ fn tensor_reference(
     depth: &[f64],
     roll: &[f64],
     values: &[f64],
-    channel: usize,
-    channels: usize,
+    (channel, channels): (usize, usize),
     d: f64,
     r: f64,
     m: Method,
@@ -310,7 +309,8 @@ fn both_methods_match_the_tensor_product_of_their_one_dimensional_splines() {
                     for m in [Method::Bilinear, Method::Hermite] {
                         let got = eval(&t, d, r, m);
                         for (c, g) in got.iter().enumerate() {
-                            let want = tensor_reference(depth, roll, &values, c, channels, d, r, m);
+                            let want =
+                                tensor_reference(depth, roll, &values, (c, channels), d, r, m);
                             worst = worst.max((g - want).abs());
                         }
                     }

@@ -451,9 +451,9 @@ fn dls_inverse_is_the_damped_pseudo_inverse_of_the_singular_values() {
         "condition {}",
         inv.condition
     );
-    for k in 0..3 {
+    for (k, want) in s.iter().enumerate() {
         assert!(
-            (inv.singular_values[k] - s[k]).abs() < 1e-12,
+            (inv.singular_values[k] - want).abs() < 1e-12,
             "{}",
             inv.singular_values
         );

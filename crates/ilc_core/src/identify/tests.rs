@@ -111,7 +111,7 @@ fn the_normal_equations_weight_and_whiten_each_scan() {
     let mut gw = DVector::zeros(3);
     let left = DMatrix::from_diagonal(&DVector::from_vec(vec![2.0, 0.5, 0.25]));
     let right = DMatrix::from_diagonal(&typical);
-    for k in 0..4 {
+    for (k, wk) in w.iter().enumerate() {
         let j = DMatrix::from_fn(3, 3, |a, c| s.jacobians[k][(a, c)]);
         let js = &left * j * &right;
         let rs = DVector::from_vec(vec![
@@ -119,8 +119,8 @@ fn the_normal_equations_weight_and_whiten_each_scan() {
             s.residuals[k][1] * 0.5,
             s.residuals[k][2] * 0.25,
         ]);
-        hw += js.transpose() * &js * w[k];
-        gw += js.transpose() * rs * w[k];
+        hw += js.transpose() * &js * *wk;
+        gw += js.transpose() * rs * *wk;
     }
     assert!((&h - &hw).norm() < 1e-13 * hw.norm(), "{h}\n{hw}");
     assert!((&g - &gw).norm() < 1e-13 * gw.norm(), "{g}\n{gw}");
@@ -336,8 +336,8 @@ fn an_identification_reports_its_kinematic_errors_and_their_spread() {
     assert!((fit.errors().unwrap().q3_scale - (1.0 + fit.theta[8])).abs() < 1e-15);
     let std = fit.std();
     assert_eq!(std.len(), p);
-    for i in 0..p {
-        assert_eq!(std[i], fit.covariance[(i, i)].sqrt());
+    for (i, sd) in std.iter().enumerate() {
+        assert_eq!(*sd, fit.covariance[(i, i)].sqrt());
     }
 }
 
