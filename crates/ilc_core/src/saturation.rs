@@ -58,4 +58,59 @@ mod tests {
         assert!(p.iter().all(|v| (-1.0..=1.5).contains(v)));
         assert!(p.windows(2).all(|w| (w[1] - w[0]).abs() <= 0.2 + 1e-15));
     }
+
+    #[test]
+    fn positions_are_clipped_before_the_increments_in_time_order() {
+        // Hand-computed: clip to [-1, 2] gives [0, 2, 2, -1, -1, 2]; then steps of at most 0.75
+        // from the previous output: 0, 0.75, 1.5, 0.75, 0, 0.75.
+        let p = project(&[0.0, 9.0, 2.0, -9.0, -1.0, 5.0], -1.0, 2.0, 0.75).unwrap();
+        assert_eq!(p, vec![0.0, 0.75, 1.5, 0.75, 0.0, 0.75]);
+        // The first sample is only clipped (nothing precedes it), from either side.
+        assert_eq!(
+            project(&[-7.0, -7.0], -1.0, 2.0, 0.5).unwrap(),
+            vec![-1.0, -1.0]
+        );
+        assert_eq!(project(&[7.0], -1.0, 2.0, 0.5).unwrap(), vec![2.0]);
+        assert_eq!(project(&[], -1.0, 2.0, 0.5).unwrap(), Vec::<f64>::new());
+    }
+
+    #[test]
+    fn the_limits_are_inclusive_so_equal_bounds_and_a_zero_step_are_accepted() {
+        // lo == hi pins every sample; max_step = 0 holds the first sample.
+        assert_eq!(
+            project(&[3.0, -4.0], 0.5, 0.5, 1.0).unwrap(),
+            vec![0.5, 0.5]
+        );
+        assert_eq!(
+            project(&[0.25, 1.0, -1.0], -2.0, 2.0, 0.0).unwrap(),
+            vec![0.25; 3]
+        );
+    }
+
+    #[test]
+    fn bad_limits_steps_and_commands_are_refused_naming_the_argument() {
+        let name = |r: crate::error::Result<Vec<f64>>| {
+            let e = r.unwrap_err().to_string();
+            e[..e.find(':').unwrap_or(0)].to_string()
+        };
+        for (lo, hi) in [
+            (2.0, 1.0),
+            (f64::NEG_INFINITY, 1.0),
+            (0.0, f64::INFINITY),
+            (f64::NAN, 1.0),
+            (0.0, f64::NAN),
+        ] {
+            assert_eq!(
+                name(project(&[0.0], lo, hi, 1.0)),
+                "position_min",
+                "{lo} {hi}"
+            );
+        }
+        for step in [-0.1, f64::INFINITY, f64::NAN] {
+            assert_eq!(name(project(&[0.0], -1.0, 1.0, step)), "max_step", "{step}");
+        }
+        for bad in [f64::NAN, f64::INFINITY] {
+            assert_eq!(name(project(&[0.0, bad], -1.0, 1.0, 1.0)), "u");
+        }
+    }
 }
