@@ -218,3 +218,228 @@ pub fn simulate_joints(
         .collect::<Result<Vec<_>>>()?;
     Ok(rows.concat())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::phase_only::phase_only_filter;
+    use crate::servo::Servo;
+
+    fn signal(rows: usize, cols: usize, seed: f64) -> Vec<f64> {
+        (0..rows * cols)
+            .map(|k| (k as f64 * 0.013 * seed).sin() + 0.3 * (k as f64 * 0.41 + seed).cos())
+            .collect()
+    }
+
+    fn name_of(e: IlcError) -> String {
+        let s = e.to_string();
+        s[..s.find(':').unwrap_or(0)].to_string()
+    }
+
+    #[test]
+    fn rows_are_cut_row_major_and_sized_exactly() {
+        let data: Vec<f64> = (0..12).map(f64::from).collect();
+        let r = Rows::new("u", &data, 3, 4).unwrap();
+        assert_eq!(r.row(0), &[0.0, 1.0, 2.0, 3.0]);
+        assert_eq!(r.row(2), &[8.0, 9.0, 10.0, 11.0]);
+        assert!(r.row(3).is_empty());
+        assert_eq!(name_of(Rows::new("u", &data, 2, 4).unwrap_err()), "u");
+        assert_eq!(
+            name_of(Rows::new("e", &data, usize::MAX, 2).unwrap_err()),
+            "e"
+        );
+    }
+
+    #[test]
+    fn each_row_gets_the_single_signal_filter_bit_for_bit() {
+        // Per-row and shared taps, at sizes where the FFT correlator is the cheaper (200 taps
+        // over 2000 samples) and where the direct sum is (5 taps): each row's result is what
+        // phase_only_filter gives that row alone, to the bit, and FFT and direct agree.
+        for (cols, taps) in [(2000, 200), (50, 5)] {
+            let e = signal(3, cols, 1.0);
+            let h = signal(3, taps, 2.0);
+            let er = Rows::new("e", &e, 3, cols).unwrap();
+            let own = phase_only_rows(er, Rows::new("h", &h, 3, taps).unwrap()).unwrap();
+            let shared = phase_only_rows(er, Rows::new("h", &h[..taps], 1, taps).unwrap()).unwrap();
+            assert_eq!(own.len(), 3 * cols);
+            for i in 0..3 {
+                let ei = &e[i * cols..(i + 1) * cols];
+                let hi = &h[i * taps..(i + 1) * taps];
+                let want = phase_only_filter(ei, hi).unwrap();
+                assert_eq!(&own[i * cols..(i + 1) * cols], &want[..], "row {i}");
+                let want = phase_only_filter(ei, &h[..taps]).unwrap();
+                assert_eq!(&shared[i * cols..(i + 1) * cols], &want[..], "row {i}");
+                let direct = phase_only_filter_with(ei, hi, Method::Direct).unwrap();
+                for (a, b) in own[i * cols..(i + 1) * cols].iter().zip(&direct) {
+                    assert!((a - b).abs() < 1e-11, "{a} {b}"); // achieved ~1e-14
+                }
+            }
+        }
+        // One row behaves as the single-signal call too.
+        let e = signal(1, 2000, 3.0);
+        let h = signal(1, 200, 4.0);
+        let one = phase_only_rows(
+            Rows::new("e", &e, 1, 2000).unwrap(),
+            Rows::new("h", &h, 1, 200).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(one, phase_only_filter(&e, &h).unwrap());
+    }
+
+    #[test]
+    fn taps_must_be_one_row_or_one_per_signal_row() {
+        let e = signal(3, 20, 1.0);
+        let h = signal(2, 4, 1.0);
+        let er = Rows::new("e", &e, 3, 20).unwrap();
+        let err = phase_only_rows(er, Rows::new("h", &h, 2, 4).unwrap()).unwrap_err();
+        assert_eq!(name_of(err), "h");
+        let u = signal(3, 20, 5.0);
+        let ur = Rows::new("u", &u, 3, 20).unwrap();
+        let err = ilc_update(ur, er, Rows::new("h", &h, 2, 4).unwrap(), 1.0, None).unwrap_err();
+        assert_eq!(name_of(err), "h");
+        // A bad row of taps is refused naming h, on either evaluation path.
+        let mut bad = signal(3, 200, 1.0);
+        bad[250] = f64::NAN;
+        let e = signal(3, 2000, 1.0);
+        let er = Rows::new("e", &e, 3, 2000).unwrap();
+        let err = phase_only_rows(er, Rows::new("h", &bad, 3, 200).unwrap()).unwrap_err();
+        assert_eq!(name_of(err), "h");
+    }
+
+    #[test]
+    fn the_update_adds_the_scaled_correction_then_filters_each_row() {
+        let (rows, cols, taps) = (2, 120, 6);
+        let u = signal(rows, cols, 1.5);
+        let e = signal(rows, cols, 2.5);
+        let h = signal(rows, taps, 3.5);
+        let (ur, er) = (
+            Rows::new("u", &u, rows, cols).unwrap(),
+            Rows::new("e", &e, rows, cols).unwrap(),
+        );
+        let hr = Rows::new("h", &h, rows, taps).unwrap();
+        let gain = 0.35;
+        let plain = ilc_update(ur, er, hr, gain, None).unwrap();
+        let q = QFilter {
+            cutoff_hz: 40.0,
+            fs_hz: 1000.0,
+            order: 2,
+        };
+        let filtered = ilc_update(ur, er, hr, gain, Some(q)).unwrap();
+        let smoothed = zero_phase_rows(Rows::new("x", &plain, rows, cols).unwrap(), q).unwrap();
+        assert_eq!(filtered, smoothed);
+        let tf = q.design().unwrap();
+        for i in 0..rows {
+            let f = phase_only_filter(&e[i * cols..(i + 1) * cols], &h[i * taps..(i + 1) * taps])
+                .unwrap();
+            let want: Vec<f64> = u[i * cols..(i + 1) * cols]
+                .iter()
+                .zip(&f)
+                .map(|(a, b)| a + gain * b)
+                .collect();
+            assert_eq!(&plain[i * cols..(i + 1) * cols], &want[..], "row {i}");
+            let q_want = filtfilt(&tf, &want).unwrap();
+            assert_eq!(&filtered[i * cols..(i + 1) * cols], &q_want[..], "row {i}");
+        }
+        // One row with Q: the same as the single-signal filter.
+        let one = ilc_update(
+            Rows::new("u", &u[..cols], 1, cols).unwrap(),
+            Rows::new("e", &e[..cols], 1, cols).unwrap(),
+            Rows::new("h", &h[..taps], 1, taps).unwrap(),
+            gain,
+            Some(q),
+        )
+        .unwrap();
+        assert_eq!(&one[..], &filtered[..cols]);
+    }
+
+    #[test]
+    fn update_arguments_are_checked_naming_them() {
+        let u = signal(2, 30, 1.0);
+        let e = signal(2, 30, 2.0);
+        let h = [0.0, 1.0];
+        let hr = Rows::new("h", &h, 1, 2).unwrap();
+        let ur = Rows::new("u", &u, 2, 30).unwrap();
+        let er = Rows::new("e", &e, 2, 30).unwrap();
+        // e's shape must be u's: other rows, other columns.
+        let e_rows = Rows::new("e", &e[..30], 1, 30).unwrap();
+        assert_eq!(
+            name_of(ilc_update(ur, e_rows, hr, 1.0, None).unwrap_err()),
+            "e"
+        );
+        let e_cols = Rows::new("e", &e[..58], 2, 29).unwrap();
+        assert_eq!(
+            name_of(ilc_update(ur, e_cols, hr, 1.0, None).unwrap_err()),
+            "e"
+        );
+        for g in [f64::NAN, f64::INFINITY] {
+            assert_eq!(
+                name_of(ilc_update(ur, er, hr, g, None).unwrap_err()),
+                "gain"
+            );
+        }
+        let mut bad = u.clone();
+        bad[40] = f64::NAN;
+        let br = Rows::new("u", &bad, 2, 30).unwrap();
+        assert_eq!(name_of(ilc_update(br, er, hr, 1.0, None).unwrap_err()), "u");
+        let q = QFilter {
+            cutoff_hz: 600.0,
+            fs_hz: 1000.0,
+            order: 2,
+        };
+        assert_eq!(
+            name_of(ilc_update(ur, er, hr, 1.0, Some(q)).unwrap_err()),
+            "cutoff_hz"
+        );
+        assert_eq!(name_of(zero_phase_rows(ur, q).unwrap_err()), "cutoff_hz");
+        // A zero gain with a finite u returns u itself.
+        assert_eq!(ilc_update(ur, er, hr, 0.0, None).unwrap(), u);
+    }
+
+    #[test]
+    fn each_joint_runs_its_own_servo_from_its_own_start() {
+        let base = Servo {
+            natural_freq_hz: 6.0,
+            damping: 0.8,
+            delay_samples: 3.0,
+            rate_limit: 5.0,
+            position_min: -1.0,
+            position_max: 1.0,
+            friction: 0.001,
+            stiction: 0.002,
+            backlash: 0.001,
+            fs_hz: 1000.0,
+        };
+        let other = Servo {
+            natural_freq_hz: 11.0,
+            delay_samples: 7.5,
+            ..base
+        };
+        let u: Vec<f64> = (0..400).map(|k| 0.3 * (k as f64 * 0.02).sin()).collect();
+        let ur = Rows::new("u", &u, 2, 200).unwrap();
+        let start = [Some(0.1), None];
+        let y = simulate_joints(&[base, other], &ur, &start, true).unwrap();
+        assert_eq!(
+            &y[..200],
+            &base.simulate(&u[..200], Some(0.1), true).unwrap()[..]
+        );
+        assert_eq!(
+            &y[200..],
+            &other.simulate(&u[200..], None, true).unwrap()[..]
+        );
+        let lin = simulate_joints(&[base, other], &ur, &start, false).unwrap();
+        assert_eq!(
+            &lin[200..],
+            &other.simulate(&u[200..], None, false).unwrap()[..]
+        );
+        let err = simulate_joints(&[base], &ur, &start, true).unwrap_err();
+        assert_eq!(name_of(err), "servos");
+        let err = simulate_joints(&[base, other], &ur, &start[..1], true).unwrap_err();
+        assert_eq!(name_of(err), "start");
+        let bad = Servo {
+            damping: -1.0,
+            ..other
+        };
+        let err = simulate_joints(&[base, bad], &ur, &start, true).unwrap_err();
+        assert_eq!(name_of(err), "damping");
+    }
+}
