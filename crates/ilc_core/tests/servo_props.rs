@@ -117,7 +117,7 @@ fn step_command(n: usize, at: usize, height: f64) -> Vec<f64> {
 fn the_linear_response_is_the_continuous_lag_sampled_exactly_at_any_delay() {
     // The zero-order hold and the split sample make the simulation exact: the output at
     // sample k is the continuous step response (k − at − delay)/fs seconds after the step,
-    // for whole and fractional delays, under- and overdamped (achieved: ~1e-15).
+    // for whole and fractional delays, under- and overdamped (achieved: 1.0e-14).
     for (wn, zeta) in [(6.0, 0.3), (11.0, 1.7)] {
         for delay in [0.0, 3.0, 2.25, 0.6] {
             let s = Servo {
@@ -131,7 +131,7 @@ fn the_linear_response_is_the_continuous_lag_sampled_exactly_at_any_delay() {
                     let tau = (k as f64 - 10.0 - delay) / 800.0;
                     let want = 0.7 * lag_step(wn, zeta, tau);
                     assert!(
-                        (yk - want).abs() < 1e-12,
+                        (yk - want).abs() < 3e-14,
                         "wn {wn} zeta {zeta} delay {delay} k {k}: {yk} vs {want}"
                     );
                 }
@@ -278,7 +278,7 @@ fn the_start_defaults_to_the_first_command_and_is_held_through_the_delay() {
 #[test]
 fn coulomb_friction_offsets_the_command_by_the_balancing_loop_error() {
     // Overdamped, so the velocity never reverses: the motor follows the linear response to
-    // the command minus the friction, up and down (achieved: ~1e-15).
+    // the command minus the friction, up and down (achieved: 2.6e-15).
     for height in [0.5, -0.5] {
         let s = Servo {
             friction: 0.02,
@@ -290,7 +290,7 @@ fn coulomb_friction_offsets_the_command_by_the_balancing_loop_error() {
         let reach = height - 0.02 * height.signum();
         for (k, yk) in y.iter().enumerate() {
             let want = reach * lag_step(6.0, 1.5, (k as f64 - 21.0) / 1000.0);
-            assert!((yk - want).abs() < 1e-12, "{height} k {k}: {yk} vs {want}");
+            assert!((yk - want).abs() < 8e-15, "{height} k {k}: {yk} vs {want}");
         }
     }
 }
@@ -316,7 +316,7 @@ fn stiction_alone_holds_a_joint_below_the_breakaway() {
         .unwrap();
     for (k, yk) in y.iter().enumerate() {
         let want = 0.012 * lag_step(6.0, 1.5, (k as f64 - 10.0) / 1000.0);
-        assert!((yk - want).abs() < 1e-14, "k {k}: {yk} vs {want}");
+        assert!((yk - want).abs() < 1.5e-16, "k {k}: {yk} vs {want}"); // achieved 4.5e-17
     }
 }
 
@@ -325,7 +325,7 @@ fn a_joint_whose_velocity_reverses_stops_there_under_friction() {
     // Underdamped (ζ = 0.3) with friction: the motor rises past the command, and where its
     // velocity turns it stops; the loop error there (~0.034) is inside the break-away (0.05),
     // so it stays for good. The stop lies at the overshoot's peak of the response to the
-    // command minus friction, within one sample's motion (achieved: 3e-6 below the peak).
+    // command minus friction, within one sample's motion (achieved: 1.07e-5 below the peak).
     let s = Servo {
         friction: 0.002,
         stiction: 0.05,
@@ -345,7 +345,7 @@ fn a_joint_whose_velocity_reverses_stops_there_under_friction() {
 #[test]
 fn the_rate_limit_turns_a_large_step_into_a_ramp() {
     // A 50 Hz loop asked to jump by 1 at 2 unit/s: the motor moves 2/fs a sample, up or down,
-    // and reaches the target only after 500 samples (achieved: exact to ~1e-13).
+    // and reaches the target only after 500 samples (achieved: 4.4e-16).
     for (from, to) in [(0.0, 1.0), (0.5, -0.5)] {
         let s = Servo {
             rate_limit: 2.0,
@@ -356,7 +356,7 @@ fn the_rate_limit_turns_a_large_step_into_a_ramp() {
         let dir = (to - from).signum();
         for (k, yk) in y.iter().enumerate().skip(1) {
             let want = from + dir * 0.002 * (k - 1) as f64;
-            assert!((yk - want).abs() < 1e-12, "k {k}: {yk} vs {want}");
+            assert!((yk - want).abs() < 1.5e-15, "k {k}: {yk} vs {want}");
         }
     }
 }
@@ -364,7 +364,7 @@ fn the_rate_limit_turns_a_large_step_into_a_ramp() {
 #[test]
 fn backlash_keeps_the_output_half_a_gap_behind_in_either_direction() {
     // Overdamped step up then (from a high start) down: the output waits until the motor has
-    // taken up half the gap, then trails it by exactly half the gap (achieved: ~1e-15).
+    // taken up half the gap, then trails it by exactly half the gap (achieved: exact).
     let s = Servo {
         backlash: 0.04,
         ..quiet(6.0, 1.5, 0.0)
