@@ -212,4 +212,26 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn the_safe_gain_at_one_frequency_solves_the_quadratic() {
+        // Hand values of γ⁺ = (Re c + √(Re c² − |c|²(1 − 1/qg²)))/|c|².
+        let c = |re, im| Complex64::new(re, im);
+        assert_eq!(safe_gain_bound(c(1.0, 0.0), 1.0), 2.0);
+        assert_eq!(safe_gain_bound(c(1.0, 0.0), 0.5), 3.0); // |1 − 3| = 2 = 1/qg
+        assert_eq!(safe_gain_bound(c(1.0, 0.0), 2.0), 1.5); // |1 − 1.5| = 0.5 = 1/qg
+        assert_eq!(safe_gain_bound(c(-1.0, 0.0), 0.5), 1.0); // |1 + 1| = 2 = 1/qg
+        assert_eq!(safe_gain_bound(c(0.0, 2.0), 0.5), 12f64.sqrt() / 4.0); // |1 − γ·2j| = 2
+                                                                           // No positive gain contracts: the wrong sign, or a purely imaginary c at unit Q.
+        assert_eq!(safe_gain_bound(c(-1.0, 0.0), 1.0), 0.0);
+        assert_eq!(safe_gain_bound(c(0.0, 1.0), 1.0), 0.0);
+        assert_eq!(safe_gain_bound(c(0.0, 2.0), 2.0), 0.0); // disc < 0
+                                                            // Q blocks the frequency (qg ≤ 0): every gain is safe there.
+        assert_eq!(safe_gain_bound(c(1.0, 0.0), 0.0), f64::INFINITY);
+        assert_eq!(safe_gain_bound(c(1.0, 0.0), -0.1), f64::INFINITY);
+        // Nothing is learnt there (c = 0): safe while Q does not amplify, never if it does.
+        assert_eq!(safe_gain_bound(c(0.0, 0.0), 1.0), f64::INFINITY);
+        assert_eq!(safe_gain_bound(c(1e-160, 0.0), 0.5), f64::INFINITY);
+        assert_eq!(safe_gain_bound(c(0.0, 0.0), 1.5), 0.0);
+    }
 }
