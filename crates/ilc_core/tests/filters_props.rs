@@ -73,3 +73,132 @@ proptest! {
         }
     }
 }
+
+/// The smallest `2^a·3^b ≥ n`, by scanning upwards.
+fn smallest_smooth_at_least(n: usize) -> usize {
+    (n.max(1)..)
+        .find(|&v| {
+            let mut r = v;
+            while r % 2 == 0 {
+                r /= 2;
+            }
+            while r % 3 == 0 {
+                r /= 3;
+            }
+            r == 1
+        })
+        .unwrap_or(0)
+}
+
+#[test]
+fn fast_len_is_the_smallest_smooth_length_not_below_n() {
+    use ilc_core::phase_only::fast_len;
+    for n in (0..=300).chain([1000, 1025, 4097, 10_000, 65_537, 1_000_001]) {
+        assert_eq!(fast_len(n), smallest_smooth_at_least(n), "n = {n}");
+    }
+    // Hand values: 5 → 6, 7 → 8, 10 → 12, 13 → 16, 100 → 108, 1025 → 1152.
+    assert_eq!(
+        [5, 7, 10, 13, 100, 1025].map(fast_len),
+        [6, 8, 12, 16, 108, 1152]
+    );
+}
+
+#[test]
+fn the_fft_is_chosen_where_the_cost_model_says_it_is_cheaper() {
+    use ilc_core::phase_only::fft_is_cheaper;
+    // Crossovers of the documented model (per sample: 5·log2(L)·L/(L − taps + 1) flops for the
+    // FFT against min(taps, n) multiply-adds), each within 0.1-8 % of break-even:
+    // long signals switch between 60 and 61 taps (blocks of 4096); short ones where n passes
+    // the break-even of their single block; never at 32 taps or fewer.
+    let cases = [
+        ((1_000_000, 60), false),
+        ((1_000_000, 61), true),
+        ((65, 64), false),
+        ((66, 64), true),
+        ((78, 100), false),
+        ((79, 100), true),
+        ((108, 200), false),
+        ((109, 200), true),
+        ((169, 600), false),
+        ((170, 600), true),
+        ((1_000_000, 1000), true),
+        ((1_000_000, 32), false),
+        ((1, 1), false),
+        ((10, 1), false),
+    ];
+    for ((n, taps), want) in cases {
+        assert_eq!(fft_is_cheaper(n, taps), want, "n = {n}, taps = {taps}");
+    }
+}
+
+#[test]
+fn the_auto_method_gives_the_chosen_methods_bits() {
+    // Auto is the direct sum where that is cheaper and the FFT where not, to the bit.
+    let e: Vec<f64> = (0..500).map(|k| (k as f64 * 0.7).sin()).collect();
+    for taps in [8, 64] {
+        let h: Vec<f64> = (0..taps).map(|k| 1.0 / (1.0 + k as f64)).collect();
+        let auto = phase_only_filter_with(&e, &h, Method::Auto).unwrap();
+        let fft = ilc_core::phase_only::fft_is_cheaper(e.len(), taps);
+        let chosen = if fft { Method::Fft } else { Method::Direct };
+        assert_eq!(fft, taps == 64);
+        assert_eq!(auto, phase_only_filter_with(&e, &h, chosen).unwrap());
+        assert_eq!(
+            auto,
+            ilc_core::phase_only::phase_only_filter(&e, &h).unwrap()
+        );
+    }
+}
+
+#[test]
+fn the_correlation_is_the_anticausal_sum_across_many_blocks() {
+    // Long signals run overlap-save over several pairs of 4096-sample blocks, the last pair
+    // only half used; the FFT matches the direct sum, and both
+    // match a hand value (achieved: 6.4e-16 of max|e|·Σ|h|).
+    for (n, taps) in [(4096 * 3 + 17, 40), (12_000, 300), (5000, 1)] {
+        let e: Vec<f64> = (0..n)
+            .map(|k| ((k * 7919 % 1013) as f64 / 1013.0 - 0.5) + (k as f64 * 0.001).sin())
+            .collect();
+        let h: Vec<f64> = (0..taps)
+            .map(|k| (k as f64 * 0.37).cos() / (1.0 + k as f64))
+            .collect();
+        let direct = phase_only_filter_with(&e, &h, Method::Direct).unwrap();
+        let fft = phase_only_filter_with(&e, &h, Method::Fft).unwrap();
+        assert_eq!(fft.len(), n);
+        let scale =
+            e.iter().fold(0.0f64, |m, v| m.max(v.abs())) * h.iter().map(|v| v.abs()).sum::<f64>();
+        for (k, (a, b)) in direct.iter().zip(&fft).enumerate() {
+            assert!(
+                (a - b).abs() <= 2e-15 * scale,
+                "n {n} taps {taps} k {k}: {a} vs {b}"
+            );
+        }
+        // f[k] = Σ h[m]·e[k+m] by hand at one sample in the middle and at the last one.
+        let k = n / 2;
+        let want: f64 = h.iter().enumerate().map(|(m, hm)| hm * e[k + m]).sum();
+        assert!((direct[k] - want).abs() <= 1e-14 * scale);
+        assert!((fft[n - 1] - h[0] * e[n - 1]).abs() <= 2e-15 * scale);
+    }
+}
+
+#[test]
+fn taps_and_errors_are_checked_naming_them() {
+    let name = |r: Result<Vec<f64>, ilc_core::IlcError>| {
+        let e = r.unwrap_err().to_string();
+        e[..e.find(':').unwrap_or(0)].to_string()
+    };
+    for method in [Method::Auto, Method::Direct, Method::Fft] {
+        assert_eq!(name(phase_only_filter_with(&[1.0], &[], method)), "h");
+        assert_eq!(
+            name(phase_only_filter_with(&[1.0], &[f64::NAN], method)),
+            "h"
+        );
+        assert_eq!(
+            name(phase_only_filter_with(&[f64::INFINITY], &[1.0], method)),
+            "e"
+        );
+        assert_eq!(
+            phase_only_filter_with(&[], &[1.0], method).unwrap(),
+            Vec::<f64>::new()
+        );
+    }
+}
