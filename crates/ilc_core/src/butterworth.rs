@@ -604,4 +604,72 @@ mod tests {
             assert_eq!(bits(&tf.a), bits(a), "a of order {order} at {ratio}");
         }
     }
+
+    #[test]
+    fn complex_division_is_numpys_to_the_bit() {
+        // numpy 2.4: np.array([a]) / np.array([b]) (Smith's method, reciprocal multiplied in),
+        // on both branches, |Re b| = |Im b|, and a zero divisor.
+        let c = Complex64::new;
+        let cases = [
+            (c(1.0, 2.0), c(3.0, 1.0), c(0.49999999999999994, 0.5)),
+            (c(1.0, 2.0), c(1.0, 3.0), c(0.7000000000000001, -0.1)),
+            (
+                c(0.3, -0.7),
+                c(-0.11, 0.05),
+                c(-4.657534246575342, 4.2465753424657535),
+            ),
+            (c(2.5, -1.25), c(4.0, -4.0), c(0.46875, 0.15625)),
+            (c(1.0, 2.0), c(0.0, 0.0), c(f64::INFINITY, f64::INFINITY)),
+        ];
+        for (a, b, want) in cases {
+            let got = np_div(a, b);
+            assert_eq!(
+                (got.re.to_bits(), got.im.to_bits()),
+                (want.re.to_bits(), want.im.to_bits()),
+                "{a} / {b} = {got}"
+            );
+        }
+        let got = np_div(c(-1.0, 0.0), c(0.0, 0.0));
+        assert!(got.re == f64::NEG_INFINITY && got.im.is_nan(), "{got}");
+    }
+
+    #[test]
+    fn four_digits_keeps_four_significant_digits_and_an_exponent_outside_the_plain_range() {
+        assert_eq!(four_digits(123.456), "123.5");
+        assert_eq!(four_digits(5.0), "5.000");
+        assert_eq!(four_digits(0.0123456), "0.01235");
+        assert_eq!(four_digits(1234.56), "1235");
+        assert_eq!(four_digits(98765.4), "98765");
+        assert_eq!(four_digits(-2.5), "-2.500");
+        assert_eq!(four_digits(1e-3), "0.001000"); // the range includes 1e-3 ...
+        assert_eq!(four_digits(1e7), "1.000e7"); // ... and excludes 1e7
+        assert_eq!(four_digits(1.5e-4), "1.500e-4");
+        assert_eq!(four_digits(0.0), "0.000e0");
+    }
+
+    #[test]
+    fn the_pole_bound_is_the_closed_form_on_well_separated_poles() {
+        // N·ε·Π_j(|p_i| + |p_j|) / Π_(j≠i)|p_i − p_j| / (1 − |p_i|), maximised over i, from the
+        // digital poles directly (accurate where they are well apart; achieved 5.8e-15 relative).
+        for (order, ratio) in [(2, 0.25), (3, 0.1), (4, 0.3), (1, 0.2)] {
+            let zpk = zpk_of_ratio(order, ratio);
+            let p = &zpk.poles;
+            let want = (0..order)
+                .map(|i| {
+                    let ri = p[i].norm();
+                    let num: f64 = p.iter().map(|q| ri + q.norm()).product();
+                    let den: f64 = (0..order)
+                        .filter(|&j| j != i)
+                        .map(|j| (p[i] - p[j]).norm())
+                        .product();
+                    order as f64 * f64::EPSILON * num / den / (1.0 - ri)
+                })
+                .fold(0.0, f64::max);
+            let got = pole_move_bound(&zpk);
+            assert!(
+                (got / want - 1.0).abs() < 2e-14,
+                "order {order}: {got} vs {want}"
+            );
+        }
+    }
 }

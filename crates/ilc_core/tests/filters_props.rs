@@ -202,3 +202,151 @@ fn taps_and_errors_are_checked_naming_them() {
         );
     }
 }
+
+fn error_name<T: std::fmt::Debug>(r: Result<T, ilc_core::IlcError>) -> String {
+    let e = r.unwrap_err().to_string();
+    e[..e.find(':').unwrap_or(0)].to_string()
+}
+
+#[test]
+fn design_arguments_are_checked_naming_them() {
+    use ilc_core::butterworth::{butter_zpk, check_lowpass_args};
+    assert_eq!(error_name(check_lowpass_args(0, 10.0, 1000.0)), "order");
+    for fs in [0.0, -1.0, f64::INFINITY, f64::NAN] {
+        assert_eq!(error_name(check_lowpass_args(2, 10.0, fs)), "fs_hz", "{fs}");
+    }
+    // 0 < cutoff_hz < fs_hz/2, both ends excluded; anything at or past Nyquist is refused
+    // before any design is tried.
+    for cutoff in [0.0, -5.0, 500.0, 600.0, 2000.0, f64::INFINITY, f64::NAN] {
+        let msg = check_lowpass_args(2, cutoff, 1000.0)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.starts_with("cutoff_hz:") && msg.contains("Nyquist"),
+            "{cutoff}: {msg}"
+        );
+        assert_eq!(error_name(butter_zpk(2, cutoff, 1000.0)), "cutoff_hz");
+    }
+    assert!(check_lowpass_args(1, 499.999, 1000.0).is_ok());
+    assert!(check_lowpass_args(1, 1e-9, 1000.0).is_ok());
+    // zpk form holds every order up to MAX_ORDER, inclusive.
+    assert_eq!(butter_zpk(64, 250.0, 1000.0).unwrap().poles.len(), 64);
+    assert_eq!(error_name(butter_zpk(65, 250.0, 1000.0)), "order");
+    assert_eq!(error_name(butter_zpk(0, 250.0, 1000.0)), "order");
+}
+
+#[test]
+fn the_zpk_design_is_scipys() {
+    // scipy.signal.butter(3, 100, fs=1000, output="zpk"): gain and poles to the bit;
+    // the poles are the bilinear images (4 + s)/(4 − s) of the prewarped analogue poles,
+    // s = −ω·exp(jπm/6), ω = 4·tan(π·0.1).
+    let zpk = ilc_core::butterworth::butter_zpk(3, 100.0, 1000.0).unwrap();
+    assert_eq!(zpk.gain, 0.018098933007514428);
+    let want = [
+        (0.6252582154243701, 0.39341514911577796),
+        (0.5095254494944288, 0.0),
+        (0.6252582154243701, -0.39341514911577796),
+    ];
+    let w = 4.0 * (std::f64::consts::PI * 0.1).tan();
+    for (i, (p, (re, im))) in zpk.poles.iter().zip(want).enumerate() {
+        assert!(p.re == re && p.im == im, "{p}");
+        let m = -2.0 + 2.0 * i as f64;
+        let s =
+            -w * rustfft::num_complex::Complex64::from_polar(1.0, std::f64::consts::PI * m / 6.0);
+        assert!((zpk.analog[i] - s).norm() < 1e-15, "{}", zpk.analog[i]); // achieved: exact
+        assert!(((4.0 + s) / (4.0 - s) - p).norm() < 4e-16); // achieved 1.2e-16
+    }
+    // The same design at another sampling rate with the same ratio.
+    let again = ilc_core::butterworth::butter_zpk(3, 30.0, 300.0).unwrap();
+    assert_eq!(again, zpk);
+}
+
+#[test]
+fn the_magnitude_is_the_bilinear_butterworth_closed_form() {
+    use ilc_core::butterworth::zero_phase_gain;
+    // |H|² = 1/(1 + (tan(πf/fs)/tan(πfc/fs))^(2N)): 1 at DC, 1/2 at the cutoff, 0 at Nyquist
+    // (achieved 1.3e-13).
+    for (order, cutoff, fs) in [(1, 40.0, 500.0), (3, 120.0, 1000.0), (5, 2.0, 25.0)] {
+        let tf = butter_lowpass(order, cutoff, fs).unwrap();
+        let tc = (std::f64::consts::PI * cutoff / fs).tan();
+        for i in 0..50 {
+            let f = 0.5 * fs * i as f64 / 50.0;
+            let r = (std::f64::consts::PI * f / fs).tan() / tc;
+            let want = 1.0 / (1.0 + r.powi(2 * order as i32));
+            let got = zero_phase_gain(&tf, f, fs);
+            assert!(
+                (got - want).abs() < 4e-13,
+                "order {order} f {f}: {got} vs {want}"
+            );
+        }
+        assert!(zero_phase_gain(&tf, 0.5 * fs, fs) < 1e-20);
+    }
+}
+
+#[test]
+fn a_design_is_checked_for_its_dc_gain_and_finite_coefficients() {
+    use ilc_core::butterworth::{butter_zpk, check_representable, DC_GAIN_TOL};
+    let zpk = butter_zpk(2, 100.0, 1000.0).unwrap();
+    let tf = butter_lowpass(2, 100.0, 1000.0).unwrap();
+    assert!(check_representable(2, 100.0, 1000.0, &zpk, &tf).is_ok());
+    let scaled = |f: f64| ilc_core::butterworth::TransferFunction {
+        b: tf.b.iter().map(|v| v * f).collect(),
+        a: tf.a.clone(),
+    };
+    // DC gain off by half the tolerance passes; by twice it, in either direction, is refused.
+    assert!(check_representable(2, 100.0, 1000.0, &zpk, &scaled(1.0 + 0.5 * DC_GAIN_TOL)).is_ok());
+    for f in [1.0 + 2.0 * DC_GAIN_TOL, 1.0 - 2.0 * DC_GAIN_TOL] {
+        let msg = check_representable(2, 100.0, 1000.0, &zpk, &scaled(f))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.starts_with("cutoff_hz:") && msg.contains("DC gain"),
+            "{msg}"
+        );
+    }
+    let mut inf = tf.clone();
+    inf.a[1] = f64::INFINITY;
+    inf.b[0] = f64::INFINITY;
+    assert_eq!(
+        error_name(check_representable(2, 100.0, 1000.0, &zpk, &inf)),
+        "cutoff_hz"
+    );
+}
+
+#[test]
+fn a_refusal_names_the_cutoffs_and_the_orders_that_would_work() {
+    use ilc_core::butterworth::representable_ratios;
+    // Order 9 at 0.45·fs: refused; the message gives this order's range at fs = 1000 Hz and
+    // the highest order whose range holds 0.45.
+    let msg = butter_lowpass(9, 450.0, 1000.0).unwrap_err().to_string();
+    let (lo, hi) = representable_ratios(9).unwrap();
+    assert!(0.45 > hi, "{hi}");
+    let best = (1..9)
+        .rev()
+        .find(|&m| representable_ratios(m).is_some_and(|(l, h)| l <= 0.45 && 0.45 <= h))
+        .unwrap();
+    assert!(
+        msg.contains(&format!("use order ≤ {best}")),
+        "{best}: {msg}"
+    );
+    assert!(
+        msg.contains("order-9") && msg.contains("fs_hz = 1000 Hz"),
+        "{msg}"
+    );
+    // Four significant digits: 70.38 and 429.6 Hz.
+    let range = format!("within [{:.2}, {:.1}] Hz", lo * 1000.0, hi * 1000.0);
+    assert!(msg.contains(&range), "{range}: {msg}");
+    let zpk = ilc_core::butterworth::butter_zpk(9, 450.0, 1000.0).unwrap();
+    let radius = zpk.poles.iter().map(|p| p.norm()).fold(0.0, f64::max);
+    assert!(msg.contains(&format!("radius up to {radius:.6}")), "{msg}");
+    // An order none of whose cutoffs is representable says so.
+    let msg = butter_lowpass(30, 250.0, 1000.0).unwrap_err().to_string();
+    assert!(
+        msg.contains("no cutoff is representable at order 30"),
+        "{msg}"
+    );
+    // An order-1 design is never refused inside (0, fs/2) down to 1e-6·fs.
+    for ratio in [1e-6, 1e-3, 0.25, 0.499] {
+        assert!(butter_lowpass(1, ratio * 1000.0, 1000.0).is_ok(), "{ratio}");
+    }
+}
