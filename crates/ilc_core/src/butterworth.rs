@@ -421,13 +421,20 @@ mod tests {
 
     #[test]
     fn representable_cutoffs_of_an_order_form_one_interval() {
-        // Orders 1..=12 x 2000 cutoffs over (0, fs/2): accepted exactly inside the interval
+        // Orders 1..=12 x 400 cutoffs over (0, fs/2): accepted exactly inside the interval
         // representable_ratios gives (to its 0.1 % bisection), and the DC-gain check never
         // refuses inside it (the pole bound is the binding one).
         for order in 1..=12 {
             let (lo, hi) = representable_ratios(order).unwrap();
-            for i in 1..2000 {
-                let ratio = i as f64 / 4000.0;
+            // A grid over (0, 1/2) and, where the verdict flips, points 0.3 % either side of
+            // each end.
+            let ends = [
+                lo * 1.003,
+                lo / 1.003,
+                0.5 - (0.5 - hi) * 1.003,
+                0.5 - (0.5 - hi) / 1.003,
+            ];
+            for ratio in (1..400).map(|i| i as f64 / 800.0).chain(ends) {
                 let ok = butter_lowpass(order, ratio, 1.0).is_ok();
                 let inside = ratio >= lo * 1.002 && ratio <= 0.5 - (0.5 - hi) * 1.002;
                 let outside = ratio < lo / 1.002 || ratio > 0.5 - (0.5 - hi) / 1.002;
