@@ -178,4 +178,15 @@ mod tests {
         let err = fir_from_step(&[1.0], 2, Window::None).unwrap_err();
         assert!(err.to_string().starts_with("taps:"));
     }
+
+    #[test]
+    fn the_window_ends_are_the_same_number_as_scipys_linspace_sets_its_stop_exactly() {
+        // linspace(-π, π, m) ends exactly at π, so w[m−1] is bit-for-bit w[0]; computing the
+        // last sample as −π + (m−1)·step instead leaves it a rounding away for some m.
+        for m in 2..200 {
+            let w = blackman_harris(m);
+            assert_eq!(w.len(), m);
+            assert_eq!(w[0].to_bits(), w[m - 1].to_bits(), "m = {m}");
+        }
+    }
 }
