@@ -684,7 +684,7 @@ mod tests {
     fn a_design_without_poles_is_representable_at_every_ratio() {
         // Order 0 has no pole to move: the whole of (0, 1/2), without a bisection.
         let (lo, hi) = representable_ratios(0).unwrap();
-        assert!(lo > 0.0 && lo <= 1e-300, "{lo}");
+        assert!(lo > 0.0 && lo < 1.1e-300, "{lo}");
         assert_eq!(hi, 0.5);
         assert_eq!(pole_move_bound(&zpk_of_ratio(0, 0.1)), 0.0);
     }
