@@ -1,4 +1,4 @@
-//! The frequency-domain certificate against closed forms.
+//! The frequency-domain certificate against closed forms and direct sums.
 
 use ilc_core::certificate::{certificate, Learning};
 use ilc_core::dynamic_ilc::QFilter;

@@ -1,4 +1,5 @@
-//! Properties of the dynamic ILC filters over random inputs.
+//! The dynamic ILC filters: properties over random inputs, and the designs, responses and
+//! argument checks against closed forms and scipy.
 
 use ilc_core::butterworth::butter_lowpass;
 use ilc_core::dynamic_ilc::{ilc_update, Rows};

@@ -1,4 +1,5 @@
-//! Properties of the servo simulation and the projection over random parameters and commands.
+//! The servo simulation and the projection: properties over random parameters and commands,
+//! and the servo model's closed forms.
 
 use ilc_core::saturation::project;
 use ilc_core::servo::Servo;
