@@ -110,7 +110,8 @@ fn the_fft_is_chosen_where_the_cost_model_says_it_is_cheaper() {
     // Crossovers of the documented model (per sample: 5·log2(L)·L/(L − taps + 1) flops for the
     // FFT against min(taps, n) multiply-adds), each within 0.1-8 % of break-even:
     // long signals switch between 60 and 61 taps (blocks of 4096); short ones where n passes
-    // the break-even of their single block; never at 32 taps or fewer.
+    // the break-even of their single block; long filters get blocks of 8·taps; never at 32
+    // taps or fewer.
     let cases = [
         ((1_000_000, 60), false),
         ((1_000_000, 61), true),
@@ -123,6 +124,7 @@ fn the_fft_is_chosen_where_the_cost_model_says_it_is_cheaper() {
         ((169, 600), false),
         ((170, 600), true),
         ((1_000_000, 1000), true),
+        ((1_000_000, 4090), true), // blocks of 32768, not 4096 (7 outputs a block)
         ((1_000_000, 32), false),
         ((1, 1), false),
         ((10, 1), false),
