@@ -15,8 +15,8 @@
 #                                                 only with MUTANTS_STRICT=1
 #   scripts/mutants.sh score  [CRATE...]          caught / viable per crate over the shards run,
 #                                                 with its 95 % interval (Wilson)
-# MUTANTS_AGAIN=1 scripts/mutants.sh run CRATE K/N  retests the shard's missed mutants only
-#                                                 (cargo mutants --iterate) after new tests
+# MUTANTS_AGAIN=1 scripts/mutants.sh run CRATE K/N  retests the shard's missed mutants only,
+#                                                 after new tests
 #
 # Mutants build in the `mutants` profile (.cargo/mutants.toml; opt-level 1, debug assertions
 # on): ~4 s a mutant on a quiet 2-core machine.
@@ -63,9 +63,15 @@ run)
             echo "mutants.sh: $out already done (MUTANTS_AGAIN=1 retests its missed mutants)" >&2
             exit 0
         fi
-        # the same sample after new tests: only the mutants not caught before are built again,
-        # the caught ones carried over (previously_caught.txt)
-        args+=(--iterate)
+        # the same sample after new tests: only the mutants it missed are built again (each
+        # named by an escaped regex), into $out/again; `score` adds the catches to the sample's
+        # (cargo mutants --iterate would re-shard what is left, a different sample)
+        missed="$out/mutants.out/missed.txt"
+        [ -s "$missed" ] || { echo "mutants.sh: $out missed nothing" >&2; exit 0; }
+        args=(--no-shuffle --minimum-test-timeout 60 -p "$crate" --output "$out/again")
+        while IFS= read -r m; do
+            args+=(-F "^$(printf '%s' "$m" | sed 's#[][\.*^$+?(){}|]#\\&#g')\$")
+        done <"$missed"
     fi
     mkdir -p "$out"
     [ -n "$file" ] && args+=(--file "$file")
@@ -155,14 +161,16 @@ def wilson(k, n, z=1.96):
 for crate in sys.argv[1:]:
     total = {"caught": 0, "timeout": 0, "missed": 0, "unviable": 0}
     for d in sorted(pathlib.Path("target/mutation", crate).glob("*/mutants.out")):
-        run = {
-            "caught": len(lines(d, "caught.txt")) + len(lines(d, "previously_caught.txt")),
-            "timeout": len(lines(d, "timeout.txt")),
-            "missed": len(lines(d, "missed.txt")),
-            "unviable": len(lines(d, "unviable.txt")),
-        }
-        for k, v in run.items():
-            total[k] += v
+        run = {k: len(lines(d, f"{k}.txt")) for k in ("caught", "timeout", "missed", "unviable")}
+        again = d.parent / "again" / "mutants.out"
+        if again.exists():
+            # the sample's missed mutants retested after new tests (MUTANTS_AGAIN=1)
+            run["caught"] += len(lines(again, "caught.txt"))
+            run["timeout"] += len(lines(again, "timeout.txt"))
+            run["missed"] = len(lines(again, "missed.txt"))
+            run["caught_since"] = len(lines(again, "caught.txt")) + len(lines(again, "timeout.txt"))
+        for k in total:
+            total[k] += run[k]
         c = run["caught"] + run["timeout"]
         print(f"  {d.parent.name}: {c}/{c + run['missed']} viable caught; {run}")
     caught = total["caught"] + total["timeout"]
