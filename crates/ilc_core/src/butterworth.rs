@@ -421,13 +421,20 @@ mod tests {
 
     #[test]
     fn representable_cutoffs_of_an_order_form_one_interval() {
-        // Orders 1..=12 x 2000 cutoffs over (0, fs/2): accepted exactly inside the interval
+        // Orders 1..=12 x 400 cutoffs over (0, fs/2): accepted exactly inside the interval
         // representable_ratios gives (to its 0.1 % bisection), and the DC-gain check never
         // refuses inside it (the pole bound is the binding one).
         for order in 1..=12 {
             let (lo, hi) = representable_ratios(order).unwrap();
-            for i in 1..2000 {
-                let ratio = i as f64 / 4000.0;
+            // A grid over (0, 1/2) and, where the verdict flips, points 0.3 % either side of
+            // each end.
+            let ends = [
+                lo * 1.003,
+                lo / 1.003,
+                0.5 - (0.5 - hi) * 1.003,
+                0.5 - (0.5 - hi) / 1.003,
+            ];
+            for ratio in (1..400).map(|i| i as f64 / 800.0).chain(ends) {
                 let ok = butter_lowpass(order, ratio, 1.0).is_ok();
                 let inside = ratio >= lo * 1.002 && ratio <= 0.5 - (0.5 - hi) * 1.002;
                 let outside = ratio < lo / 1.002 || ratio > 0.5 - (0.5 - hi) / 1.002;
@@ -603,5 +610,82 @@ mod tests {
             assert_eq!(bits(&tf.b), bits(b), "b of order {order} at {ratio}");
             assert_eq!(bits(&tf.a), bits(a), "a of order {order} at {ratio}");
         }
+    }
+
+    #[test]
+    fn complex_division_is_numpys_to_the_bit() {
+        // numpy 2.4: np.array([a]) / np.array([b]) (Smith's method, reciprocal multiplied in),
+        // on both branches, |Re b| = |Im b|, and a zero divisor.
+        let c = Complex64::new;
+        let cases = [
+            (c(1.0, 2.0), c(3.0, 1.0), c(0.49999999999999994, 0.5)),
+            (c(1.0, 2.0), c(1.0, 3.0), c(0.7000000000000001, -0.1)),
+            (
+                c(0.3, -0.7),
+                c(-0.11, 0.05),
+                c(-4.657534246575342, 4.2465753424657535),
+            ),
+            (c(2.5, -1.25), c(4.0, -4.0), c(0.46875, 0.15625)),
+            (c(1.0, 2.0), c(0.0, 0.0), c(f64::INFINITY, f64::INFINITY)),
+        ];
+        for (a, b, want) in cases {
+            let got = np_div(a, b);
+            assert_eq!(
+                (got.re.to_bits(), got.im.to_bits()),
+                (want.re.to_bits(), want.im.to_bits()),
+                "{a} / {b} = {got}"
+            );
+        }
+        let got = np_div(c(-1.0, 0.0), c(0.0, 0.0));
+        assert!(got.re == f64::NEG_INFINITY && got.im.is_nan(), "{got}");
+    }
+
+    #[test]
+    fn four_digits_keeps_four_significant_digits_and_an_exponent_outside_the_plain_range() {
+        assert_eq!(four_digits(123.456), "123.5");
+        assert_eq!(four_digits(5.0), "5.000");
+        assert_eq!(four_digits(0.0123456), "0.01235");
+        assert_eq!(four_digits(1234.56), "1235");
+        assert_eq!(four_digits(98765.4), "98765");
+        assert_eq!(four_digits(-2.5), "-2.500");
+        assert_eq!(four_digits(1e-3), "0.001000"); // the range includes 1e-3 ...
+        assert_eq!(four_digits(1e7), "1.000e7"); // ... and excludes 1e7
+        assert_eq!(four_digits(1.5e-4), "1.500e-4");
+        assert_eq!(four_digits(0.0), "0.000e0");
+    }
+
+    #[test]
+    fn the_pole_bound_is_the_closed_form_on_well_separated_poles() {
+        // N·ε·Π_j(|p_i| + |p_j|) / Π_(j≠i)|p_i − p_j| / (1 − |p_i|), maximised over i, from the
+        // digital poles directly (accurate where they are well apart; achieved 5.8e-15 relative).
+        for (order, ratio) in [(2, 0.25), (3, 0.1), (4, 0.3), (1, 0.2)] {
+            let zpk = zpk_of_ratio(order, ratio);
+            let p = &zpk.poles;
+            let want = (0..order)
+                .map(|i| {
+                    let ri = p[i].norm();
+                    let num: f64 = p.iter().map(|q| ri + q.norm()).product();
+                    let den: f64 = (0..order)
+                        .filter(|&j| j != i)
+                        .map(|j| (p[i] - p[j]).norm())
+                        .product();
+                    order as f64 * f64::EPSILON * num / den / (1.0 - ri)
+                })
+                .fold(0.0, f64::max);
+            let got = pole_move_bound(&zpk);
+            assert!(
+                (got / want - 1.0).abs() < 2e-14,
+                "order {order}: {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn a_design_without_poles_is_representable_at_every_ratio() {
+        // Order 0 has no pole to move: the whole of (0, 1/2), without a bisection.
+        let (lo, hi) = representable_ratios(0).unwrap();
+        assert!(lo > 0.0 && lo < 1.1e-300, "{lo}");
+        assert_eq!(hi, 0.5);
+        assert_eq!(pole_move_bound(&zpk_of_ratio(0, 0.1)), 0.0);
     }
 }
