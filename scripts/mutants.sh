@@ -172,7 +172,9 @@ for crate in sys.argv[1:]:
         for k in total:
             total[k] += run[k]
         c = run["caught"] + run["timeout"]
-        print(f"  {d.parent.name}: {c}/{c + run['missed']} viable caught; {run}")
+        n = c + run["missed"]
+        share = f"{100 * c / n:.1f} %, 95 % interval {wilson(c, n)[0]:.1f}-{wilson(c, n)[1]:.1f} %" if n else "-"
+        print(f"  {d.parent.name}: {c}/{n} viable caught ({share}); {run}")
     caught = total["caught"] + total["timeout"]
     viable = caught + total["missed"]
     if viable:
