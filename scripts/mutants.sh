@@ -124,6 +124,7 @@ diff)
         cargo install --locked --quiet cargo-mutants
     fi
     status=0
+    mkdir -p target/mutation
     # in place, in the test profile: CI's clone is disposable and its `cargo test` step has
     # already built that profile, so no dependency is rebuilt within the budget (each mutant
     # is restored before the next)
