@@ -76,6 +76,20 @@ struct Stats {
     m: [f64; 5], // sums of x, y, xx, xy, yy (µm)
 }
 
+impl Stats {
+    /// Counts the A-scan at lateral position (x, y) µm into the moments.
+    fn add_moments(&mut self, x: f64, y: f64) {
+        self.n += 1;
+        self.m = [
+            self.m[0] + x,
+            self.m[1] + y,
+            self.m[2] + x * x,
+            self.m[3] + x * y,
+            self.m[4] + y * y,
+        ];
+    }
+}
+
 fn find(p: &mut [u32], mut a: usize) -> usize {
     while p[a] as usize != a {
         p[a] = p[p[a] as usize];
@@ -161,17 +175,10 @@ fn body_stats(c: &[Candidates], g: &Grid, parent: &mut [u32]) -> BodyStats {
                 root_of.push(r);
             }
             let st = &mut stats[index[r] as usize];
-            st.n += 1;
+            st.add_moments(x, y);
             st.shadows += usize::from(e.shadow);
             st.lo = [st.lo[0].min(i), st.lo[1].min(j)];
             st.hi = [st.hi[0].max(i), st.hi[1].max(j)];
-            st.m = [
-                st.m[0] + x,
-                st.m[1] + y,
-                st.m[2] + x * x,
-                st.m[3] + x * y,
-                st.m[4] + y * y,
-            ];
         }
     }
     BodyStats {
@@ -565,14 +572,7 @@ mod tests {
     fn stats_of(xy: &[(f64, f64)]) -> Stats {
         let mut st = Stats::default();
         for &(x, y) in xy {
-            st.n += 1;
-            st.m = [
-                st.m[0] + x,
-                st.m[1] + y,
-                st.m[2] + x * x,
-                st.m[3] + x * y,
-                st.m[4] + y * y,
-            ];
+            st.add_moments(x, y);
         }
         st
     }
