@@ -87,8 +87,9 @@ run)
     fi
     # shellcheck disable=SC2206
     [ -n "${MUTANTS_TEST_ARGS:-}" ] && args+=(-- ${MUTANTS_TEST_ARGS})
-    # cargo-mutants exits 2 when mutants survive: that is a result, not a failure of the script
-    "${NICE[@]}" cargo mutants "${args[@]}" || [ $? -eq 2 ] || [ $? -eq 3 ]
+    # cargo-mutants exits 2 when mutants survive and 3 when some time out (caught): results,
+    # not failures of the script
+    "${NICE[@]}" cargo mutants "${args[@]}" || { s=$?; [ "$s" -eq 2 ] || [ "$s" -eq 3 ]; }
     ;;
 all)
     crate="${2:?crate}"

@@ -388,3 +388,72 @@ fn a_strong_prior_pulls_the_estimate_back_along_the_data_gradient() {
         z.norm()
     );
 }
+
+#[test]
+fn the_robust_noise_is_inflated_by_the_degrees_of_freedom_the_fit_used() {
+    // Few scans (8, so 24 equations) and an outlier: the Huber weights depend on the robust
+    // noise, which the loop scales by sqrt(3n / (3n - p_eff)). At convergence the reported
+    // weights are the fixed point of that rule at the final estimate.
+    use crate::identify::solve::{evaluate, identify};
+    use crate::identify::Sample;
+    use crate::{Chain, IrissErrors, IRISS_HOME};
+    use nalgebra::Vector4;
+    let model = ErrorModel::new(20.0, false, false).unwrap();
+    let truth = Chain::iriss_true(20.0, &IrissErrors::DEFAULT).unwrap();
+    let samples: Vec<Sample> = (0..8)
+        .map(|k| {
+            let kf = k as f64;
+            let q = Vector4::new(
+                IRISS_HOME[0] + 0.02 * kf.sin(),
+                IRISS_HOME[1] + 0.015 * (1.3 * kf).cos(),
+                0.3 * (k % 4) as f64,
+                0.4 * kf,
+            );
+            let wobble = Vector3::new((2.1 * kf).sin(), (3.7 * kf).cos(), (5.3 * kf).sin()) * 3e-3;
+            let outlier = if k == 5 {
+                Vector3::new(0.03, -0.02, 0.01)
+            } else {
+                Vector3::zeros()
+            };
+            Sample {
+                q,
+                tip_mm: truth.tip(q.as_slice()).unwrap() + wobble + outlier,
+                time: 0.0,
+            }
+        })
+        .collect();
+    let options = IdentifyOptions {
+        tolerance: 1e-10,
+        max_iterations: 200,
+        ..Default::default()
+    };
+    let fit = identify(&model, &samples, &options).unwrap();
+    let p = model.params().len();
+    let typical = DVector::from_iterator(p, model.params().iter().map(|i| i.typical));
+    let prior = DMatrix::identity(p, p) / (options.prior_scale * options.prior_scale);
+    let step = evaluate(&model, &fit.theta, &samples, true).unwrap();
+    let n_eq = 3.0 * samples.len() as f64;
+    let mut inflate = 1.0;
+    let mut weights = Vec::new();
+    let mut p_eff = 0.0;
+    for _ in 0..100 {
+        let (noise, w) = robust_weights(&step, &options, inflate);
+        let (h, _) = normal_equations(&step, &w, &noise, &typical);
+        p_eff = (&h * (&h + &prior).try_inverse().unwrap()).trace();
+        inflate = (n_eq / (n_eq - p_eff)).sqrt();
+        weights = w;
+    }
+    // the rule bites here: achieved p_eff 7.04 of 24 equations, inflation 1.19, the outlier at
+    // weight 0.286 (0.240 uninflated; 3 + n equations instead of 3n would inflate by 1.66)
+    assert!(
+        p_eff > 3.0 && inflate > 1.1,
+        "p_eff {p_eff}, inflate {inflate}"
+    );
+    assert!(weights[5] < 0.9, "{weights:?}");
+    for (a, b) in fit.weights.iter().zip(&weights) {
+        // achieved 3.8e-9 (the loop stops a step short of the fixed point)
+        assert!((a - b).abs() < 1e-8, "{:?} vs {weights:?}", fit.weights);
+    }
+    let (_, w1) = robust_weights(&step, &options, 1.0);
+    assert!((w1[5] - weights[5]).abs() > 0.01, "{w1:?} vs {weights:?}");
+}
