@@ -79,3 +79,71 @@ pub(crate) fn ends_leaving(pts: &[Point], g: &Grid) -> u8 {
         |near: &dyn Fn(f64) -> bool| pts.iter().zip(&t).any(|(p, &tk)| near(tk) && p.edge);
     u8::from(touches(&|tk| tk <= lo + band)) + u8::from(touches(&|tk| tk >= hi - band))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::Point;
+
+    /// 20 x 20 A-scans of 10 um, the usable depth 6..500 um, neighbours joined within 40 um.
+    const G: Grid = Grid {
+        nx: 20,
+        ny: 20,
+        dxy: [10.0, 10.0],
+        depth_um: [6.0, 500.0],
+        jump_um: 40.0,
+    };
+
+    fn at(xy: [f64; 2], z: f64) -> Point {
+        Point {
+            a: 0,
+            slot: 0,
+            xy,
+            z,
+            edge: false,
+            shadow: true,
+        }
+    }
+
+    #[test]
+    fn positions_along_a_slanted_body_are_distances_along_its_line() {
+        // 15 points 7 um apart on a line 30 degrees from x: the principal direction is the
+        // line's, so neighbours are 7 um apart along it (not 7 cos 30 along x)
+        let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
+        let pts: Vec<Point> = (0..15)
+            .map(|k| {
+                at(
+                    [40.0 + 7.0 * k as f64 * c, 25.0 + 7.0 * k as f64 * s],
+                    100.0,
+                )
+            })
+            .collect();
+        let t = along(&pts);
+        for w in t.windows(2) {
+            // achieved 1e-14
+            assert!(((w[1] - w[0]).abs() - 7.0).abs() < 1e-12, "{t:?}");
+        }
+        // and through the origin: the projection of each point on the direction
+        assert!((t[0] - (40.0 * c + 25.0 * s)).abs() < 1e-12, "{}", t[0]);
+    }
+
+    #[test]
+    fn a_v_splits_only_when_each_arm_on_its_own_rises_past_the_apex() {
+        // two rows of A-scans along x; the apex at i = 10 touching the top; one arm rising
+        // 10 um an A-scan, the other 2 um (its mean beyond the band 13 um above the apex, under
+        // the 20 um asked): whole, whichever side is the shallow one
+        let body = |left: f64, right: f64| -> Vec<Point> {
+            (0..20)
+                .flat_map(|i| [9usize, 10].map(|j| (i, j)))
+                .map(|(i, j)| {
+                    let d = i as f64 - 10.0;
+                    let z = 10.0 + if d < 0.0 { -left * d } else { right * d };
+                    at([i as f64 * 10.0, j as f64 * 10.0], z)
+                })
+                .collect()
+        };
+        assert_eq!(split_at_apex(body(10.0, 10.0), &G).len(), 2);
+        assert_eq!(split_at_apex(body(2.0, 10.0), &G).len(), 1);
+        assert_eq!(split_at_apex(body(10.0, 2.0), &G).len(), 1);
+    }
+}

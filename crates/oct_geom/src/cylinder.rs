@@ -631,3 +631,7 @@ mod tests {
         assert!((residual(&Vector3::new(2.0, 0.0, -4.0), &s) + 1.0).abs() < 1e-12);
     }
 }
+
+#[cfg(test)]
+#[path = "unit/cylinder.rs"]
+mod unit;

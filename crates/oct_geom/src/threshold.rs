@@ -530,3 +530,7 @@ mod tests {
         assert_eq!(row_thresholds(&view, &stats)[5], f32::NEG_INFINITY);
     }
 }
+
+#[cfg(test)]
+#[path = "unit/threshold.rs"]
+mod unit;

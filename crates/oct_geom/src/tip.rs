@@ -575,3 +575,7 @@ mod tests {
         ));
     }
 }
+
+#[cfg(test)]
+#[path = "unit/tip.rs"]
+mod unit;

@@ -64,6 +64,29 @@ fn extracted_tip_matches_the_rendered_truth() {
 }
 
 #[test]
+fn a_radius_prior_at_the_true_radius_keeps_the_tip_on_the_truth() {
+    // The third case above (0.14 um free); with the radius held at the truth, or known to
+    // 5 um, the centre line sits the prior's radius beneath the visible surface and the tip
+    // stays as close (achieved: 0.141 um held, 0.141 um known to 5 um; a
+    // centre line 1 um off would show)
+    let (shape, vox) = ([96, 96, 256], [8.0, 8.0, 4.0]);
+    let n = needle([380.0, 400.0, 500.0], 40.0, 260.0, 250.0);
+    let mut model = ScanModel::new(shape, vox, 2);
+    model.tissue.surface_um = 620.0;
+    let vol = simulate(&n, &model).unwrap();
+    let view = VolumeView::c_order(&vol, shape, vox).unwrap();
+    for (sigma, tol) in [(0.0, 0.45), (5.0, 0.45)] {
+        let opts = TipOptions {
+            threshold: None,
+            radius_prior_um: Some((250.0, sigma)),
+        };
+        let t = extract_tip(&view, &opts).unwrap();
+        let err = dist(t.tip_um, n.tip_um);
+        assert!(err < tol, "prior sigma {sigma}: tip off by {err:.3} um");
+    }
+}
+
+#[test]
 fn the_same_seed_gives_the_same_bits_and_another_seed_does_not() {
     let n = needle([200.0, 200.0, 300.0], 25.0, 45.0, 100.0);
     let a = simulate(&n, &ScanModel::new([32, 32, 128], [8.0, 8.0, 4.0], 5)).unwrap();
