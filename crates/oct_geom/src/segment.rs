@@ -734,3 +734,7 @@ mod tests {
         assert!(run(&col, &rows, 4)[0].is_none());
     }
 }
+
+#[cfg(test)]
+#[path = "unit/segment.rs"]
+mod unit;

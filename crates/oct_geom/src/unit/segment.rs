@@ -1,0 +1,54 @@
+//! Unit tests of one A-scan's candidates under a noise floor away from zero.
+
+use super::*;
+
+/// `peak - 2 (k - k0)^2` over `base` along a 64-sample A-scan; tissue at `tissue` from 13 on.
+fn ascan(base: f32, echoes: &[(f64, f32)], tissue: Option<f32>) -> Vec<f32> {
+    let mut col = vec![base; 64];
+    for &(k0, peak) in echoes {
+        for (k, v) in col.iter_mut().enumerate() {
+            *v = v.max(base + peak - 2.0 * ((k as f64 - k0) as f32).powi(2));
+        }
+    }
+    if let Some(t) = tissue {
+        for v in col.iter_mut().skip(13) {
+            *v = v.max(base + t);
+        }
+    }
+    col
+}
+
+#[test]
+fn the_candidates_and_their_shadows_move_with_the_noise_floor() {
+    // The same two A-scans (an echo over quiet, and two over tissue 1.5 above the noise)
+    // over noise at 0 and at 50: the same echoes at the same depths, the quiet level riding
+    // on the floor (floor + lift + spread), so the shadow is found in both.
+    for floor in [0.0f32, 50.0] {
+        let stats = NoiseStats {
+            floor,
+            spread: 1.0,
+            threshold: floor + 2.0,
+            max: floor + 20.0,
+            min: floor - 5.0,
+            q25: floor,
+        };
+        let rows = vec![f32::NEG_INFINITY; 64];
+        let lv = Levels {
+            stats: &stats,
+            rows: &rows,
+            threshold: stats.threshold,
+        };
+        let run = |col: &[f32]| echoes_in(col, 4.0, &lv, 12, 250, &mut Vec::new());
+        let c = run(&ascan(floor, &[(15.6, 10.0)], None));
+        let e = c[0].unwrap();
+        // achieved 0 (the vertex of the parabola through three samples)
+        assert!((e.z_um - 15.6 * 4.0).abs() < 1e-4, "floor {floor}: {e:?}");
+        assert!(e.shadow && c[1].is_none(), "floor {floor}: {c:?}");
+        let c = run(&ascan(floor, &[(10.0, 8.0), (30.0, 12.0)], Some(1.5)));
+        let e = c[0].unwrap();
+        assert!(
+            !e.shadow && (e.z_um - 120.0).abs() < 1e-4,
+            "floor {floor}: {c:?}"
+        );
+    }
+}
