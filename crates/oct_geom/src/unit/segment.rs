@@ -22,7 +22,8 @@ fn ascan(base: f32, echoes: &[(f64, f32)], tissue: Option<f32>) -> Vec<f32> {
 fn the_candidates_and_their_shadows_move_with_the_noise_floor() {
     // The same two A-scans (an echo over quiet, and two over tissue 1.5 above the noise)
     // over noise at 0 and at 50: the same echoes at the same depths, the quiet level riding
-    // on the floor (floor + lift + spread), so the shadow is found in both.
+    // on the floor and on the A-scan's own lift (floor + lift + spread), so the shadow is
+    // found in both.
     for floor in [0.0f32, 50.0] {
         let stats = NoiseStats {
             floor,
@@ -44,6 +45,12 @@ fn the_candidates_and_their_shadows_move_with_the_noise_floor() {
         // achieved 0 (the vertex of the parabola through three samples)
         assert!((e.z_um - 15.6 * 4.0).abs() < 1e-4, "floor {floor}: {e:?}");
         assert!(e.shadow && c[1].is_none(), "floor {floor}: {c:?}");
+        // the whole A-scan lifted 3 above the noise (a streak): its quiet level is lifted too,
+        // and the echo on it still casts its shadow
+        let c = run(&ascan(floor + 3.0, &[(15.6, 10.0)], None));
+        let e = c[0].unwrap();
+        assert!((e.z_um - 15.6 * 4.0).abs() < 1e-4, "floor {floor}: {e:?}");
+        assert!(e.shadow, "floor {floor}, lifted: {c:?}");
         let c = run(&ascan(floor, &[(10.0, 8.0), (30.0, 12.0)], Some(1.5)));
         let e = c[0].unwrap();
         assert!(
