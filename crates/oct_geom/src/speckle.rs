@@ -70,7 +70,8 @@ pub fn speckle_table() -> &'static [f32] {
 
 /// The same law as [`speckle_db`], by linear interpolation of the inverse CDF (4096 cells;
 /// the two end cells, where the law has its log singularities, are computed exactly). Error
-/// below 0.01 dB; about four times faster, which the forward model needs at one draw a voxel.
+/// below 0.01 dB but in the cells next to the end cells (up to 0.03 dB in cells 1 and 2, 0.26
+/// dB in 4094); about four times faster, which the forward model needs at one draw a voxel.
 #[inline]
 pub fn speckle_db_fast(bits: u64) -> f32 {
     speckle_db_with(speckle_table(), bits)
@@ -290,3 +291,7 @@ mod tests {
         assert!((sd - 5.57).abs() < 0.05, "sd {sd}");
     }
 }
+
+#[cfg(test)]
+#[path = "unit/speckle.rs"]
+mod unit;
