@@ -201,7 +201,7 @@ pub(crate) struct Scene<'a> {
 }
 
 impl<'a> Scene<'a> {
-    fn new(needle: &Needle, model: &'a ScanModel) -> Result<Self> {
+    pub(crate) fn new(needle: &Needle, model: &'a ScanModel) -> Result<Self> {
         let mesh = needle.mesh()?;
         let [nx, ny, nz] = model.shape;
         let [dx, dy, dz] = model.voxel_um;

@@ -253,3 +253,7 @@ pub(crate) fn finish_column(
         *v = if out > full { full } else { out };
     }
 }
+
+#[cfg(test)]
+#[path = "unit/render.rs"]
+mod unit;
