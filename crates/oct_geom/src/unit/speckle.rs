@@ -82,6 +82,11 @@ fn normal_pair_takes_its_radius_from_the_high_word_and_its_angle_from_the_low_wo
             "k {k}: ({a}, {b})"
         );
     }
+    // the angle is the centre of its 1/2^32 turn: the least is pi / 2^32, above 0
+    let (_, b) = normal_pair(1 << 63);
+    let least = r * (std::f64::consts::PI / 4_294_967_296.0);
+    // achieved 1.7e-10
+    assert!((b / least - 1.0).abs() < 5e-10, "{b}");
     // the extreme radii: u1 = 1 - 2^-33 gives sqrt(2^-32) = 2^-16, u1 = 2^-33 gives
     // sqrt(66 ln 2) = 6.76 (the truncation of the tails)
     let (a, _) = normal_pair(0xFFFF_FFFF_0000_0000);
