@@ -182,7 +182,7 @@ fn tissue_scatterers_carry_the_layers_mean_intensity_attenuated_on_the_round_tri
         let z = scatterers(&m, 7, last - first);
         for k in 0..NZ {
             let (re, im) = (buf[2 * k], buf[2 * k + 1]);
-            if k < first || k >= last {
+            if !(first..last).contains(&k) {
                 assert_eq!((re, im), (0.0, 0.0), "row {k}");
                 continue;
             }
@@ -322,6 +322,21 @@ fn the_b_scans_motion_moves_the_field_by_whole_and_fractional_rows() {
             let mut col = vec![0f32; NZ];
             finish_column(&d, &mut col, &band, k0, (2, 1), false);
             assert!((col[k0 + row] - 80.0).abs() < 0.015, "{}", col[k0 + row]);
+        }
+    }
+    // between two rows of the same field, half a row's motion keeps the field whole
+    let d = Detection::new(&scene, m.shape).with_axial_motion(&[0.5 * DZ, 0.0], DZ);
+    for phase in [(a, 0.0), (0.0, a)] {
+        let mut band = vec![0f32; 2 * nb];
+        for row in [30, 31] {
+            band[2 * row] = phase.0;
+            band[2 * row + 1] = phase.1;
+        }
+        let mut col = vec![0f32; NZ];
+        finish_column(&d, &mut col, &band, k0, (2, 0), false);
+        // rows 40 and 42 half the field, row 41 all of it (achieved 1.7e-3 dB off)
+        for (k, want) in [(40, 80.0 - 6.0206), (41, 80.0), (42, 80.0 - 6.0206)] {
+            assert!((col[k] - want).abs() < 0.005, "row {k}: {}", col[k]);
         }
     }
 }
