@@ -230,8 +230,9 @@ fn tissue_is_convolved_with_the_point_spread_whatever_rows_the_band_keeps() {
                 "row {k}: {got:?} vs {want:?}"
             );
         }
-        // a band that starts inside the tissue holds the same rows
-        for k0 in [50, 101, 120] {
+        // a band that starts inside the tissue holds the same rows, down to a band no longer
+        // than the kernel (the field's last rows)
+        for k0 in [50, 101, 120, NZ - g.len(), NZ - 2] {
             let part = filled(&Fill::new(&scene, &g, 1.0, reach), &c, 3, k0);
             assert_eq!(part[..], spread[2 * k0..], "k0 {k0}");
         }
@@ -282,14 +283,17 @@ fn noise_is_drawn_per_ascan_at_the_floors_mean_and_a_streak_raises_it() {
     }
 }
 
+/// A band row, a motion in rows, and the rows that show the band row with their share of its
+/// amplitude.
+type Case = (usize, f64, &'static [(usize, f64)]);
+
 #[test]
 fn the_b_scans_motion_moves_the_field_by_whole_and_fractional_rows() {
     let m = model();
     let scene = Scene::new(&far_tool(), &m).unwrap();
     // a band of rows 10..60; one row carries a field 80 dB over the noise
     let (k0, nb, a) = (10usize, 50usize, 1e4f32);
-    // (band row, motion in rows, rows that show it with their share of the amplitude)
-    let cases: [(usize, f64, &[(usize, f64)]); 6] = [
+    let cases: [Case; 6] = [
         (20, 0.0, &[(30, 1.0)]),
         (0, 2.25, &[(12, 0.75), (13, 0.25)]),
         (0, -2.0, &[(8, 1.0)]),
