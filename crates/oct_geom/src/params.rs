@@ -169,4 +169,35 @@ mod tests {
         assert_eq!((n.radius_um, n.bevel_deg), (150.0, 90.0));
         assert!(n.free_length_um > 2.0 * 400.0);
     }
+
+    #[test]
+    fn the_mesh_outlasts_the_scan_and_a_longer_free_length() {
+        // 8 x 8 x 100 voxels of 10 x 10 x 4 um: a diagonal of sqrt(80^2 + 80^2 + 400^2) um
+        let (shape, vox) = ([8, 8, 100], [10.0, 10.0, 4.0]);
+        let length = 2.0 * (80.0f64.powi(2) * 2.0 + 400.0f64.powi(2)).sqrt() + 1000.0;
+        let n = needle_in_volume([0.0; 3], [0.0, 0.0, 1.0], shape, vox, &[]);
+        assert!(
+            (n.shaft_length_um - length).abs() < 1e-9,
+            "{}",
+            n.shaft_length_um
+        );
+        assert!(
+            (n.free_length_um - length).abs() < 1e-9,
+            "{}",
+            n.free_length_um
+        );
+        // a free length beyond the mesh's: the mesh runs 1 mm past it
+        let params = [
+            ("free_length_um", 5000.0),
+            ("shaft_radius_um", 300.0),
+            ("bevel_deg", 30.0),
+        ];
+        let n = needle_in_volume([0.0; 3], [0.0, 0.0, 1.0], shape, vox, &params);
+        assert_eq!(n.shaft_length_um, 6000.0);
+        assert_eq!(
+            (n.free_length_um, n.shaft_radius_um, n.bevel_deg),
+            (5000.0, 300.0, 30.0)
+        );
+        assert_eq!((n.radius_um, n.bevel_roll_deg), (150.0, 0.0));
+    }
 }
