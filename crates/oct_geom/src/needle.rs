@@ -554,3 +554,7 @@ mod tests {
         assert!(shafted(100.5).mesh().is_ok());
     }
 }
+
+#[cfg(test)]
+#[path = "unit/needle.rs"]
+mod unit;
