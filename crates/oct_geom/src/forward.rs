@@ -590,3 +590,7 @@ mod tests {
         assert!((reflectivity(0.0, 15.0) - (-0.5 * 36.0f64).exp()).abs() < 1e-12);
     }
 }
+
+#[cfg(test)]
+#[path = "unit/forward.rs"]
+mod unit;
