@@ -445,7 +445,7 @@ mod tests {
     }
 
     /// A 16 x 16 x 32 volume of seeded uniform noise on [0, 10], with row 5 at 7 everywhere (a
-    /// DC line) and row 9 at 7 but for a 0.2-wide ripple.
+    /// DC line), row 9 at 7 but for a 0.2-wide ripple and row 12 at 7 but for a 2-wide one.
     fn dc_volume() -> Vec<f32> {
         let mut state = 0x2545_F491_4F6C_DD1Du64;
         let mut v = Vec::with_capacity(16 * 16 * 32);
@@ -458,6 +458,7 @@ mod tests {
                 v.push(match k {
                     5 => 7.0,
                     9 => 7.0 + 0.2 * (a % 5) as f32 / 4.0,
+                    12 => 7.0 + 2.0 * (a % 5) as f32 / 4.0,
                     _ => 10.0 * u,
                 });
             }
@@ -489,8 +490,19 @@ mod tests {
             "{}",
             rows[9]
         );
+        // a ripple of spread 1 (median 8, 5th percentile 7): under half the noise's spread,
+        // so still a row of its own
+        assert!(
+            close(
+                rows[12],
+                8.0 + 2.0 * 1.0 + 0.5 * f64::from(stats.spread),
+                1e-5
+            ),
+            "{}",
+            rows[12]
+        );
         for (k, &t) in rows.iter().enumerate() {
-            if k != 5 && k != 9 {
+            if k != 5 && k != 9 && k != 12 {
                 assert_eq!(t, f32::NEG_INFINITY, "row {k}");
             }
         }

@@ -59,7 +59,12 @@ fn extracted_tip_matches_the_rendered_truth() {
             "radius {} vs {r}",
             t.radius_um
         );
-        assert!(t.inlier_fraction > 0.8 && t.shaft_at_boundary);
+        // the share of the tool's points on the cylinder (achieved 0.955-0.970 of them)
+        assert!(
+            (0.85..=1.0).contains(&t.inlier_fraction) && t.shaft_at_boundary,
+            "inlier fraction {}",
+            t.inlier_fraction
+        );
     }
 }
 

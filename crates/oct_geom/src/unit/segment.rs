@@ -59,3 +59,15 @@ fn the_candidates_and_their_shadows_move_with_the_noise_floor() {
         );
     }
 }
+
+#[test]
+fn an_echo_peaking_on_the_last_sample_of_its_run_sits_at_its_vertex() {
+    // the run 1..=5 of a point spread whose vertex is at 5.3 samples: the peak is the run's
+    // last sample, and the parabola through it and its neighbours puts the surface at 5.3
+    let col: Vec<f32> = (0..9)
+        .map(|k| (10.0 - ((k as f64 - 5.3) as f32).powi(2)).max(0.0))
+        .collect();
+    let z = surface_of(&col, 1, 5, 4.0, [0.0, 2.0]).unwrap();
+    // achieved 3.8e-7 um (f32 samples)
+    assert!((z - 5.3 * 4.0).abs() < 1e-6, "{z}");
+}

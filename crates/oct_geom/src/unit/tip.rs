@@ -80,3 +80,23 @@ fn a_volume_whose_noise_spread_overflows_is_refused_as_bad_input() {
     let e = levels(&view, &TipOptions::default()).unwrap_err();
     assert!(matches!(e, OctError::Value { name: "volume", .. }), "{e}");
 }
+
+#[test]
+fn a_blurred_edge_needs_three_slices_of_level_behind_it() {
+    // The profile of tip::tests' blurred edge (30 dB up to 265, -30 dB beyond; pixel 10, the
+    // far end 300, the level read from slice 4 on), cut short behind: samples from 231 give
+    // slices 4..=6, three, and the edge is estimated; from 241, two, and the far end stands.
+    let profile = |from: usize| -> Vec<SurfaceSample> {
+        (from..=300)
+            .map(|k| {
+                let t = k as f64;
+                (t, false, 0.0, if t < 265.0 { 30.0 } else { -30.0 })
+            })
+            .collect()
+    };
+    let expect = 300.0 - 60.0 + 10.0 * (3.0 + 3.0 * 10f64.powf(-60.0 / 20.0));
+    let got = tip_end(&profile(231), 10.0, 6.02);
+    // achieved 0 (the same sums as the long profile's)
+    assert!((got - expect).abs() < 1e-9, "{got} vs {expect}");
+    assert_eq!(tip_end(&profile(241), 10.0, 6.02), 300.0);
+}
