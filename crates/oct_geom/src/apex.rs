@@ -146,4 +146,23 @@ mod tests {
         assert_eq!(split_at_apex(body(2.0, 10.0), &G).len(), 1);
         assert_eq!(split_at_apex(body(10.0, 2.0), &G).len(), 1);
     }
+
+    #[test]
+    fn each_arm_counts_only_its_points_beyond_two_pixels_of_the_apex() {
+        // two rows along x, the apex at i = k0: the left arm beyond the 20 um band is i < k0 - 2
+        let v = |k0: f64| -> Vec<Point> {
+            (0..20)
+                .flat_map(|i| [9usize, 10].map(|j| (i, j)))
+                .map(|(i, j)| {
+                    at(
+                        [i as f64 * 10.0, j as f64 * 10.0],
+                        10.0 + 10.0 * (i as f64 - k0).abs(),
+                    )
+                })
+                .collect()
+        };
+        // apex at 8: 6 A-scans (12 points) left of the band, enough; at 7: 5 (10), too few
+        assert_eq!(split_at_apex(v(8.0), &G).len(), 2);
+        assert_eq!(split_at_apex(v(7.0), &G).len(), 1);
+    }
 }
