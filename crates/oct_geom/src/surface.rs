@@ -71,3 +71,7 @@ pub(crate) fn visible_side(points: &[[f64; 3]], cyl: &Cylinder) -> Vector3<f64> 
     }
     sum.try_normalize(1e-12).unwrap_or_else(Vector3::zeros)
 }
+
+#[cfg(test)]
+#[path = "unit/surface.rs"]
+mod unit;

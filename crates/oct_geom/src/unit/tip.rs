@@ -100,3 +100,23 @@ fn a_blurred_edge_needs_three_slices_of_level_behind_it() {
     assert!((got - expect).abs() < 1e-9, "{got} vs {expect}");
     assert_eq!(tip_end(&profile(241), 10.0, 6.02), 300.0);
 }
+
+#[test]
+fn the_level_behind_a_blurred_edge_is_the_median_of_its_ten_slices() {
+    // pixel 10, the far end 300: slices 0..=2 dark (-30 dB), slice m >= 3 at 27 + m dB, so the
+    // ten slices behind (4..=13) hold 31..=40 dB, whose median (the 6th) is 36 dB; the edge
+    // integrates slices 0..=5 against it (1 unit per dB)
+    let s: Vec<SurfaceSample> = (0..=300)
+        .map(|k| {
+            let t = k as f64;
+            let m = ((300.0 - t) / 10.0) as usize;
+            (t, false, 0.0, if m < 3 { -30.0 } else { 27.0 + m as f32 })
+        })
+        .collect();
+    let db = |p: f64| 10f64.powf((p - 36.0) / 20.0);
+    let area = 3.0 * db(-30.0) + db(30.0) + db(31.0) + db(32.0);
+    let expect = 300.0 - 60.0 + 10.0 * area;
+    let got = tip_end(&s, 10.0, 6.02);
+    // achieved 0 to rounding (the same sums)
+    assert!((got - expect).abs() < 1e-9, "{got} vs {expect}");
+}
