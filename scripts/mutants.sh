@@ -166,11 +166,15 @@ for crate in sys.argv[1:]:
         run = {k: len(lines(d, f"{k}.txt")) for k in ("caught", "timeout", "missed", "unviable")}
         again = d.parent / "again" / "mutants.out"
         if again.exists():
-            # the sample's missed mutants retested after new tests (MUTANTS_AGAIN=1)
-            run["caught"] += len(lines(again, "caught.txt"))
-            run["timeout"] += len(lines(again, "timeout.txt"))
-            run["missed"] = len(lines(again, "missed.txt"))
-            run["caught_since"] = len(lines(again, "caught.txt")) + len(lines(again, "timeout.txt"))
+            # the sample's missed mutants retested after new tests (MUTANTS_AGAIN=1); only its
+            # own count (cargo-mutants adds some struct-field mutants to any -F selection)
+            missed = set(lines(d, "missed.txt"))
+            ac = [m for m in lines(again, "caught.txt") if m in missed]
+            at = [m for m in lines(again, "timeout.txt") if m in missed]
+            run["caught"] += len(ac)
+            run["timeout"] += len(at)
+            run["missed"] = len(missed) - len(ac) - len(at)
+            run["caught_since"] = len(ac) + len(at)
         for k in total:
             total[k] += run[k]
         c = run["caught"] + run["timeout"]
