@@ -421,3 +421,7 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+#[path = "unit/artefacts.rs"]
+mod unit;
