@@ -32,7 +32,7 @@ fn a_seed_pins_the_motion_so_volumes_reproduce_across_releases() {
     assert_eq!(got.len(), 3);
     for (g, w) in got.iter().zip(want) {
         for d in 0..3 {
-            // achieved 0 (libm and Python agree to the last bit here)
+            // the two implementations agree to an ulp or so of the math library
             assert!((g[d] - w[d]).abs() < 1e-12, "{got:?}");
         }
     }
@@ -73,6 +73,6 @@ fn the_three_axes_of_the_motion_are_drawn_independently() {
         }
     }
     // 4000 draws of correlation 0.8 (about 450 independent): chance cross-correlations of a
-    // few 0.01; a shared draw would give 0.5 or more. achieved: see the message
+    // few 0.01; a shared draw would give 0.5 or more. achieved 0.082
     assert!(worst < 0.15, "largest cross-correlation {worst}");
 }
