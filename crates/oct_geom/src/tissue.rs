@@ -152,6 +152,8 @@ mod tests {
         // the walk goes on from where it is, never back
         assert_eq!(clear.band_from(10.0, 5), 5);
         assert_eq!(clear.band_from(1e9, 3), BANDS.len() - 1);
+        // an infinite depth is in the last band, not past it
+        assert_eq!(clear.band_from(f64::INFINITY, 0), BANDS.len() - 1);
     }
 
     #[test]
