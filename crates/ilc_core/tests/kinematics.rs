@@ -319,6 +319,42 @@ fn overflowing_results_are_errors_not_infinities() {
     assert!(is_q(chain.roll_excursion(&q, 2, 1.0).unwrap_err()));
 }
 
+/// The overflow is reported at the pose that overflowed, whichever output shows it first.
+#[test]
+fn an_overflow_in_a_batch_names_its_pose() {
+    let links = [
+        DhLink::prismatic(0.0, 0.0, 0.0, 0.0),
+        DhLink::prismatic(0.0, 0.0, 0.0, 0.0),
+        DhLink::revolute(0.0, 0.0, 1.0, 0.0),
+    ];
+    let id = IsometryMatrix3::identity();
+    let chain = Chain::from_dh(&links, DhConvention::Standard, id, id).unwrap();
+    // poses 0 and 1 at zero, pose 2 with both slides at 1e308 mm (the tip at 2e308: inf)
+    let mut q = vec![0.0; 9];
+    q[6] = 1e308;
+    q[7] = 1e308;
+    let says_pose_2 = |e: IlcError| match e {
+        IlcError::Value { name: "q", reason } => reason.starts_with("pose 2:"),
+        _ => false,
+    };
+    for method in [
+        JacobianMethod::Analytic,
+        JacobianMethod::Central(Step::Auto),
+    ] {
+        let mut jac = vec![0.0; 27];
+        let e = chain.jacobians_into(&q, &method, &mut jac).unwrap_err();
+        assert!(says_pose_2(e.clone()), "{e}");
+        let mut tips = vec![0.0; 9];
+        let e = chain
+            .tips_jacobians_into(&q, &method, Some(&mut tips), &mut jac)
+            .unwrap_err();
+        assert!(says_pose_2(e.clone()), "{e}");
+    }
+    let mut tips = vec![0.0; 9];
+    let e = chain.tips_into(&q, &mut tips).unwrap_err();
+    assert!(says_pose_2(e.clone()), "{e}");
+}
+
 /// A subnormal step is lost in rounding (`(q + h) - (q - h) = 0`, a 0/0 Jacobian): refused by
 /// name instead.
 #[test]
