@@ -83,27 +83,8 @@ pub(crate) fn ends_leaving(pts: &[Point], g: &Grid) -> u8 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::body::tests::{point, rows, G};
     use crate::body::Point;
-
-    /// 20 x 20 A-scans of 10 um, the usable depth 6..500 um, neighbours joined within 40 um.
-    const G: Grid = Grid {
-        nx: 20,
-        ny: 20,
-        dxy: [10.0, 10.0],
-        depth_um: [6.0, 500.0],
-        jump_um: 40.0,
-    };
-
-    fn at(xy: [f64; 2], z: f64) -> Point {
-        Point {
-            a: 0,
-            slot: 0,
-            xy,
-            z,
-            edge: false,
-            shadow: true,
-        }
-    }
 
     #[test]
     fn positions_along_a_slanted_body_are_distances_along_its_line() {
@@ -111,11 +92,9 @@ mod tests {
         // line's, so neighbours are 7 um apart along it (not 7 cos 30 along x)
         let (c, s) = (30f64.to_radians().cos(), 30f64.to_radians().sin());
         let pts: Vec<Point> = (0..15)
-            .map(|k| {
-                at(
-                    [40.0 + 7.0 * k as f64 * c, 25.0 + 7.0 * k as f64 * s],
-                    100.0,
-                )
+            .map(|k| Point {
+                xy: [40.0 + 7.0 * k as f64 * c, 25.0 + 7.0 * k as f64 * s],
+                ..point(0, 0, 100.0, false)
             })
             .collect();
         let t = along(&pts);
@@ -132,15 +111,11 @@ mod tests {
         // two rows of A-scans along x; the apex at i = 10 touching the top; one arm rising
         // 10 um an A-scan, the other 2 um (its mean beyond the band 13 um above the apex, under
         // the 20 um asked): whole, whichever side is the shallow one
-        let body = |left: f64, right: f64| -> Vec<Point> {
-            (0..20)
-                .flat_map(|i| [9usize, 10].map(|j| (i, j)))
-                .map(|(i, j)| {
-                    let d = i as f64 - 10.0;
-                    let z = 10.0 + if d < 0.0 { -left * d } else { right * d };
-                    at([i as f64 * 10.0, j as f64 * 10.0], z)
-                })
-                .collect()
+        let body = |left: f64, right: f64| {
+            rows(move |i| {
+                let d = i as f64 - 10.0;
+                10.0 + if d < 0.0 { -left * d } else { right * d }
+            })
         };
         assert_eq!(split_at_apex(body(10.0, 10.0), &G).len(), 2);
         assert_eq!(split_at_apex(body(2.0, 10.0), &G).len(), 1);
@@ -150,17 +125,7 @@ mod tests {
     #[test]
     fn each_arm_counts_only_its_points_beyond_two_pixels_of_the_apex() {
         // two rows along x, the apex at i = k0: the left arm beyond the 20 um band is i < k0 - 2
-        let v = |k0: f64| -> Vec<Point> {
-            (0..20)
-                .flat_map(|i| [9usize, 10].map(|j| (i, j)))
-                .map(|(i, j)| {
-                    at(
-                        [i as f64 * 10.0, j as f64 * 10.0],
-                        10.0 + 10.0 * (i as f64 - k0).abs(),
-                    )
-                })
-                .collect()
-        };
+        let v = |k0: f64| rows(move |i| 10.0 + 10.0 * (i as f64 - k0).abs());
         // apex at 8: 6 A-scans (12 points) left of the band, enough; at 7: 5 (10), too few
         assert_eq!(split_at_apex(v(8.0), &G).len(), 2);
         assert_eq!(split_at_apex(v(7.0), &G).len(), 1);

@@ -368,13 +368,13 @@ pub fn at_edge(i: usize, j: usize, z_um: f64, g: &Grid) -> bool {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::apex::{ends_leaving, split_at_apex};
     use crate::segment::Echo;
 
     /// 20 x 20 A-scans of 10 um, the usable depth 6..500 um, neighbours joined within 40 um.
-    const G: Grid = Grid {
+    pub(crate) const G: Grid = Grid {
         nx: 20,
         ny: 20,
         dxy: [10.0, 10.0],
@@ -609,7 +609,7 @@ mod tests {
         assert!(!at_edge(10, 10, 6.001, &G) && !at_edge(10, 10, 499.999, &G));
     }
 
-    fn point(i: usize, j: usize, z: f64, edge: bool) -> Point {
+    pub(crate) fn point(i: usize, j: usize, z: f64, edge: bool) -> Point {
         Point {
             a: i * G.ny + j,
             slot: 0,
@@ -621,7 +621,7 @@ mod tests {
     }
 
     /// Two rows of A-scans along x, depth `z(i)`.
-    fn rows(z: impl Fn(usize) -> f64) -> Vec<Point> {
+    pub(crate) fn rows(z: impl Fn(usize) -> f64) -> Vec<Point> {
         (0..20)
             .flat_map(|i| [9, 10].map(|j| (i, j)))
             .map(|(i, j)| point(i, j, z(i), false))

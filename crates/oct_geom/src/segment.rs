@@ -386,7 +386,7 @@ mod tests {
     use super::*;
 
     /// A Gaussian point spread in dB is a parabola: `peak - a (k - k0)^2`, floored at 0.
-    fn parabola(n: usize, k0: f64, peak: f32, a: f32) -> Vec<f32> {
+    pub(super) fn parabola(n: usize, k0: f64, peak: f32, a: f32) -> Vec<f32> {
         (0..n)
             .map(|k| (peak - a * ((k as f64 - k0) as f32).powi(2)).max(0.0))
             .collect()
@@ -572,15 +572,25 @@ mod tests {
     };
 
     fn run(col: &[f32], rows: &[f32], max_run: usize) -> Candidates {
+        run_with(&STATS, col, rows, max_run)
+    }
+
+    /// The candidates of `col` (4 µm rows, a 12-sample shadow) under the noise of `stats`.
+    pub(super) fn run_with(
+        stats: &NoiseStats,
+        col: &[f32],
+        rows: &[f32],
+        max_run: usize,
+    ) -> Candidates {
         let lv = Levels {
-            stats: &STATS,
+            stats,
             rows,
-            threshold: STATS.threshold,
+            threshold: stats.threshold,
         };
         echoes_in(col, 4.0, &lv, 12, max_run, &mut Vec::new())
     }
 
-    fn add(col: &mut [f32], k0: f64, peak: f32) {
+    pub(super) fn add(col: &mut [f32], k0: f64, peak: f32) {
         for (k, v) in col.iter_mut().enumerate() {
             *v = v.max(peak - 2.0 * ((k as f64 - k0) as f32).powi(2));
         }

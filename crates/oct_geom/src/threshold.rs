@@ -480,27 +480,19 @@ mod tests {
         let rows = row_thresholds(&view, &stats);
         assert_eq!(rows.len(), 32);
         assert_eq!(rows[5], 7.0 + 0.5 * stats.spread);
-        // the ripple's median 7.1 minus its 5th percentile 7.0, twice, above the median
-        assert!(
-            close(
-                rows[9],
-                7.1 + 2.0 * 0.1 + 0.5 * f64::from(stats.spread),
-                1e-5
-            ),
-            "{}",
-            rows[9]
-        );
-        // a ripple of spread 1 (median 8, 5th percentile 7): under half the noise's spread,
-        // so still a row of its own
-        assert!(
-            close(
-                rows[12],
-                8.0 + 2.0 * 1.0 + 0.5 * f64::from(stats.spread),
-                1e-5
-            ),
-            "{}",
-            rows[12]
-        );
+        // each ripple's spread (its median minus its 5th percentile: 7.1 - 7.0 in row 9, 8 - 7
+        // in row 12, under half the noise's spread) twice above its median
+        for (k, median, spread) in [(9, 7.1, 0.1), (12, 8.0, 1.0)] {
+            assert!(
+                close(
+                    rows[k],
+                    median + 2.0 * spread + 0.5 * f64::from(stats.spread),
+                    1e-5
+                ),
+                "row {k}: {}",
+                rows[k]
+            );
+        }
         for (k, &t) in rows.iter().enumerate() {
             if k != 5 && k != 9 && k != 12 {
                 assert_eq!(t, f32::NEG_INFINITY, "row {k}");

@@ -383,7 +383,7 @@ mod tests {
 
     /// Samples at positions 0..=n-1 (unit steps), depth `z(t)`, peak `pk(t)`, at the boundary
     /// where `edge(t)`.
-    fn samples(
+    pub(super) fn samples(
         n: usize,
         z: impl Fn(f64) -> f64,
         pk: impl Fn(f64) -> f32,

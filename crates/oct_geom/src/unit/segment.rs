@@ -1,14 +1,13 @@
 //! Unit tests of one A-scan's candidates under a noise floor away from zero.
 
+use super::tests::{add, parabola, run_with};
 use super::*;
 
-/// `peak - 2 (k - k0)^2` over `base` along a 64-sample A-scan; tissue at `tissue` from 13 on.
+/// Echoes `(k0, peak)` over `base` along a 64-sample A-scan; tissue at `tissue` from 13 on.
 fn ascan(base: f32, echoes: &[(f64, f32)], tissue: Option<f32>) -> Vec<f32> {
     let mut col = vec![base; 64];
     for &(k0, peak) in echoes {
-        for (k, v) in col.iter_mut().enumerate() {
-            *v = v.max(base + peak - 2.0 * ((k as f64 - k0) as f32).powi(2));
-        }
+        add(&mut col, k0, base + peak);
     }
     if let Some(t) = tissue {
         for v in col.iter_mut().skip(13) {
@@ -34,12 +33,7 @@ fn the_candidates_and_their_shadows_move_with_the_noise_floor() {
             q25: floor,
         };
         let rows = vec![f32::NEG_INFINITY; 64];
-        let lv = Levels {
-            stats: &stats,
-            rows: &rows,
-            threshold: stats.threshold,
-        };
-        let run = |col: &[f32]| echoes_in(col, 4.0, &lv, 12, 250, &mut Vec::new());
+        let run = |col: &[f32]| run_with(&stats, col, &rows, 250);
         let c = run(&ascan(floor, &[(15.6, 10.0)], None));
         let e = c[0].unwrap();
         // achieved 0 (the vertex of the parabola through three samples)
@@ -64,10 +58,7 @@ fn the_candidates_and_their_shadows_move_with_the_noise_floor() {
 fn an_echo_peaking_on_the_last_sample_of_its_run_sits_at_its_vertex() {
     // the run 1..=5 of a point spread whose vertex is at 5.3 samples: the peak is the run's
     // last sample, and the parabola through it and its neighbours puts the surface at 5.3
-    let col: Vec<f32> = (0..9)
-        .map(|k| (10.0 - ((k as f64 - 5.3) as f32).powi(2)).max(0.0))
-        .collect();
-    let z = surface_of(&col, 1, 5, 4.0, [0.0, 2.0]).unwrap();
+    let z = surface_of(&parabola(9, 5.3, 10.0, 1.0), 1, 5, 4.0, [0.0, 2.0]).unwrap();
     // achieved 3.8e-7 um (f32 samples)
     assert!((z - 5.3 * 4.0).abs() < 1e-6, "{z}");
 }

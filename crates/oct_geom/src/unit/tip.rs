@@ -1,5 +1,6 @@
 //! Unit tests of the tip's surface band and of the statistics' sanity check.
 
+use super::tests::samples;
 use super::*;
 use crate::volume::Samples;
 
@@ -86,19 +87,18 @@ fn a_blurred_edge_needs_three_slices_of_level_behind_it() {
     // The profile of tip::tests' blurred edge (30 dB up to 265, -30 dB beyond; pixel 10, the
     // far end 300, the level read from slice 4 on), cut short behind: samples from 231 give
     // slices 4..=6, three, and the edge is estimated; from 241, two, and the far end stands.
-    let profile = |from: usize| -> Vec<SurfaceSample> {
-        (from..=300)
-            .map(|k| {
-                let t = k as f64;
-                (t, false, 0.0, if t < 265.0 { 30.0 } else { -30.0 })
-            })
-            .collect()
-    };
+    let edge = samples(
+        301,
+        |_| 0.0,
+        |t| if t < 265.0 { 30.0 } else { -30.0 },
+        |_| false,
+    );
+    let profile = |from: usize| &edge[from..];
     let expect = 300.0 - 60.0 + 10.0 * (3.0 + 3.0 * 10f64.powf(-60.0 / 20.0));
-    let got = tip_end(&profile(231), 10.0, 6.02);
+    let got = tip_end(profile(231), 10.0, 6.02);
     // achieved 0 (the same sums as the long profile's)
     assert!((got - expect).abs() < 1e-9, "{got} vs {expect}");
-    assert_eq!(tip_end(&profile(241), 10.0, 6.02), 300.0);
+    assert_eq!(tip_end(profile(241), 10.0, 6.02), 300.0);
 }
 
 #[test]
@@ -106,13 +106,19 @@ fn the_level_behind_a_blurred_edge_is_the_median_of_its_ten_slices() {
     // pixel 10, the far end 300: slices 0..=2 dark (-30 dB), slice m >= 3 at 27 + m dB, so the
     // ten slices behind (4..=13) hold 31..=40 dB, whose median (the 6th) is 36 dB; the edge
     // integrates slices 0..=5 against it (1 unit per dB)
-    let s: Vec<SurfaceSample> = (0..=300)
-        .map(|k| {
-            let t = k as f64;
+    let s = samples(
+        301,
+        |_| 0.0,
+        |t| {
             let m = ((300.0 - t) / 10.0) as usize;
-            (t, false, 0.0, if m < 3 { -30.0 } else { 27.0 + m as f32 })
-        })
-        .collect();
+            if m < 3 {
+                -30.0
+            } else {
+                27.0 + m as f32
+            }
+        },
+        |_| false,
+    );
     let db = |p: f64| 10f64.powf((p - 36.0) / 20.0);
     let area = 3.0 * db(-30.0) + db(30.0) + db(31.0) + db(32.0);
     let expect = 300.0 - 60.0 + 10.0 * area;
