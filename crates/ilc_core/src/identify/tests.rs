@@ -2,16 +2,18 @@
 //! normal equations, the SPD inverse with its jitter, one Levenberg-Marquardt step and the
 //! figures `finish` reports, each against a hand computation or an independent formula.
 
-use nalgebra::{DMatrix, DVector, Matrix3xX, SymmetricEigen, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix3xX, SymmetricEigen, Vector3, Vector4};
 
 use crate::error::IlcError;
 use crate::identify::covariance::finish;
 use crate::identify::loss::Loss;
 use crate::identify::params::ErrorModel;
 use crate::identify::solve::{
-    cost, lm_step, normal_equations, robust_noise, robust_weights, spd_inverse, IdentifyOptions,
-    Step,
+    cost, evaluate, identify, lm_step, normal_equations, robust_noise, robust_weights, spd_inverse,
+    IdentifyOptions, Step,
 };
+use crate::identify::Sample;
+use crate::{Chain, IrissErrors, IRISS_HOME};
 
 fn residuals() -> Vec<Vector3<f64>> {
     vec![
@@ -341,31 +343,40 @@ fn an_identification_reports_its_kinematic_errors_and_their_spread() {
     }
 }
 
+/// Eight scans of the default true IRISS at `pose(k)`, each tip moved by `offset(k)` (mm).
+fn true_scans(
+    pose: impl Fn(usize) -> Vector4<f64>,
+    offset: impl Fn(usize) -> Vector3<f64>,
+) -> Vec<Sample> {
+    let truth = Chain::iriss_true(20.0, &IrissErrors::DEFAULT).unwrap();
+    (0..8)
+        .map(|k| {
+            let q = pose(k);
+            Sample {
+                q,
+                tip_mm: truth.tip(q.as_slice()).unwrap() + offset(k),
+                time: 0.0,
+            }
+        })
+        .collect()
+}
+
 #[test]
 fn a_strong_prior_pulls_the_estimate_back_along_the_data_gradient() {
     // At the minimum of Σ ρ + ½|z|²/λ² the data gradient Σ (J S)ᵀ W r balances z/λ²: with a
     // prior this strong it is parallel to z, whatever the noise scale the loop settled on.
-    use crate::identify::solve::{evaluate, identify};
-    use crate::identify::Sample;
-    use crate::{Chain, IrissErrors, IRISS_HOME};
-    use nalgebra::Vector4;
     let model = ErrorModel::new(20.0, false, false).unwrap();
-    let truth = Chain::iriss_true(20.0, &IrissErrors::DEFAULT).unwrap();
-    let samples: Vec<Sample> = (0..8)
-        .map(|k| {
-            let q = Vector4::new(
+    let samples = true_scans(
+        |k| {
+            Vector4::new(
                 IRISS_HOME[0] + 0.01 * (k as f64).sin(),
                 IRISS_HOME[1],
                 0.4 * (k % 3) as f64,
                 0.3 * k as f64,
-            );
-            Sample {
-                q,
-                tip_mm: truth.tip(q.as_slice()).unwrap(),
-                time: 0.0,
-            }
-        })
-        .collect();
+            )
+        },
+        |_| Vector3::zeros(),
+    );
     let options = IdentifyOptions {
         loss: Loss::Squared,
         prior_scale: 0.2,
@@ -394,34 +405,28 @@ fn the_robust_noise_is_inflated_by_the_degrees_of_freedom_the_fit_used() {
     // Few scans (8, so 24 equations) and an outlier: the Huber weights depend on the robust
     // noise, which the loop scales by sqrt(3n / (3n - p_eff)). At convergence the reported
     // weights are the fixed point of that rule at the final estimate.
-    use crate::identify::solve::{evaluate, identify};
-    use crate::identify::Sample;
-    use crate::{Chain, IrissErrors, IRISS_HOME};
-    use nalgebra::Vector4;
     let model = ErrorModel::new(20.0, false, false).unwrap();
-    let truth = Chain::iriss_true(20.0, &IrissErrors::DEFAULT).unwrap();
-    let samples: Vec<Sample> = (0..8)
-        .map(|k| {
+    let samples = true_scans(
+        |k| {
             let kf = k as f64;
-            let q = Vector4::new(
+            Vector4::new(
                 IRISS_HOME[0] + 0.02 * kf.sin(),
                 IRISS_HOME[1] + 0.015 * (1.3 * kf).cos(),
                 0.3 * (k % 4) as f64,
                 0.4 * kf,
-            );
+            )
+        },
+        |k| {
+            let kf = k as f64;
             let wobble = Vector3::new((2.1 * kf).sin(), (3.7 * kf).cos(), (5.3 * kf).sin()) * 3e-3;
             let outlier = if k == 5 {
                 Vector3::new(0.03, -0.02, 0.01)
             } else {
                 Vector3::zeros()
             };
-            Sample {
-                q,
-                tip_mm: truth.tip(q.as_slice()).unwrap() + wobble + outlier,
-                time: 0.0,
-            }
-        })
-        .collect();
+            wobble + outlier
+        },
+    );
     let options = IdentifyOptions {
         tolerance: 1e-10,
         max_iterations: 200,
